@@ -1,0 +1,87 @@
+# flange — block-diagram simulator for electro-mechanical systems.
+# `make` builds build/flange; `make test`, `make demo`, `make bench`, `make deps`.
+# The object groups below are the architecture: engine, blocks, render, CLI.
+
+CC      ?= gcc
+OPT     ?= -O2 -g
+WARN     = -Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes -Wno-unused-parameter
+CFLAGS  += -std=c11 -D_GNU_SOURCE $(OPT) $(WARN) -Isrc -Iblocks -Irender $(SAN)
+LDFLAGS += $(SAN)
+B        = build
+
+# Debian 12 packages the build and the tests need (`make deps` installs them).
+DEB_PKGS = gcc make pkg-config libjansson-dev libsundials-dev liblapacke-dev \
+           libosmesa6-dev libpng-dev libfreetype-dev fonts-dejavu-core
+
+ENGINE_O = $(B)/src/diag.o $(B)/src/expr.o $(B)/src/dgm_read.o $(B)/src/dgm_edit.o \
+           $(B)/src/compile.o $(B)/src/blkctx.o $(B)/src/netla.o $(B)/src/net.o \
+           $(B)/src/sim.o $(B)/src/trace.o $(B)/src/holds.o $(B)/src/measure.o \
+           $(B)/src/output.o
+BLOCKS_O = $(B)/blocks/registry.o $(B)/blocks/signal.o $(B)/blocks/discrete.o \
+           $(B)/blocks/sources.o $(B)/blocks/rotational.o $(B)/blocks/translational.o \
+           $(B)/blocks/electrical.o $(B)/blocks/sensors.o
+RENDER_O = $(B)/render/glctx_osmesa.o $(B)/render/plot_gl.o $(B)/render/text.o \
+           $(B)/render/png.o
+CLI_O    = $(B)/src/main.o
+
+ENGINE_LIBS = -ljansson -lsundials_arkode -lsundials_cvode -lsundials_nvecserial \
+              -lsundials_sunlinsoldense -lsundials_sunmatrixdense -llapacke -llapack -lblas -lm -ldl
+RENDER_LIBS = -lOSMesa -lpng -lfreetype -lm
+RENDER_CFLAGS = -fPIC $(shell pkg-config --cflags freetype2 2>/dev/null)
+
+UNIT_TESTS = $(patsubst tests/unit/%.c,$(B)/tests/%,$(wildcard tests/unit/test_*.c))
+
+.PHONY: all test unit demo bench deps clean san
+all: $(B)/flange $(B)/libflange-render.so
+
+$(B)/flange: $(CLI_O) $(ENGINE_O) $(BLOCKS_O)
+	$(CC) $(LDFLAGS) -o $@ $^ $(ENGINE_LIBS) -Wl,-rpath,'$$ORIGIN'
+
+$(B)/libflange-render.so: $(RENDER_O)
+	$(CC) $(LDFLAGS) -shared -o $@ $^ $(RENDER_LIBS)
+
+$(B)/src/%.o: src/%.c $(wildcard src/*.h blocks/block.h)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -c -o $@ $<
+$(B)/blocks/%.o: blocks/%.c $(wildcard src/*.h blocks/*.h)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -c -o $@ $<
+$(B)/render/%.o: render/%.c $(wildcard render/*.h)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(RENDER_CFLAGS) -c -o $@ $<
+
+# Unit tests link the engine and blocks (not the CLI); test_render_* also the renderer.
+$(B)/tests/test_render%: tests/unit/test_render%.c $(ENGINE_O) $(BLOCKS_O) $(RENDER_O) tests/unit/minitest.h
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -Itests/unit -o $@ $< $(ENGINE_O) $(BLOCKS_O) $(RENDER_O) $(ENGINE_LIBS) $(RENDER_LIBS)
+$(B)/tests/%: tests/unit/%.c $(ENGINE_O) $(BLOCKS_O) tests/unit/minitest.h
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -Itests/unit -o $@ $< $(ENGINE_O) $(BLOCKS_O) $(ENGINE_LIBS)
+
+$(B)/bench_render: tests/bench_render.c $(RENDER_O) $(ENGINE_O) $(BLOCKS_O)
+	$(CC) $(CFLAGS) -o $@ $^ $(ENGINE_LIBS) $(RENDER_LIBS)
+
+deps:
+	@sh tests/deps.sh $(DEB_PKGS)
+
+unit: all $(UNIT_TESTS)
+	@sh tests/run_unit.sh $(UNIT_TESTS)
+
+test: deps
+	@$(MAKE) --no-print-directory all $(UNIT_TESTS)
+	@sh tests/run_all.sh $(UNIT_TESTS)
+
+demo: deps
+	@$(MAKE) --no-print-directory all
+	@sh tests/demo.sh
+
+bench: deps
+	@$(MAKE) --no-print-directory all $(B)/bench_render
+	@sh tests/bench.sh
+
+# Sanitizer run of the whole suite in a separate build tree.
+san:
+	$(MAKE) B=build-san SAN="-fsanitize=address,undefined -fno-omit-frame-pointer" OPT="-O1 -g" test
+
+clean:
+	rm -rf $(B) build-san

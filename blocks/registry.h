@@ -1,0 +1,24 @@
+/* registry.h: the block library, looked up by type name.
+ * registry.c is the only file that lists the block families.
+ * SPDX-License-Identifier: MIT */
+#ifndef FLANGE_REGISTRY_H
+#define FLANGE_REGISTRY_H
+
+#include "block.h"
+
+const BlockType        *reg_find(const char *name);   /* NULL if unknown */
+const BlockType *const *reg_all(int *n);              /* sorted by family, name */
+/* Nearest type name to a misspelt one, or NULL. */
+const char             *reg_suggest(const char *name);
+
+/* Each family file ends with a NULL-terminated table of its types. */
+extern const BlockType *const sources_blocks[];       /* blocks/sources.c   */
+extern const BlockType *const signal_blocks[];        /* blocks/signal.c    */
+extern const BlockType *const discrete_blocks[];      /* blocks/discrete.c  */
+extern const BlockType *const rotational_blocks[];    /* blocks/rotational.c */
+extern const BlockType *const translational_blocks[]; /* blocks/translational.c */
+extern const BlockType *const electrical_blocks[];    /* blocks/electrical.c */
+extern const BlockType *const sensors_blocks[];       /* blocks/sensors.c   */
+extern const BlockType *const system_blocks[];        /* registry.c: Subsystem, Inport, Outport, Port */
+
+#endif

@@ -1,0 +1,469 @@
+/* sim.c: the run loop.  Variable-step integration from SUNDIALS (ARKODE's
+ * Dormand-Prince 5(4) by default, CVODE's BDF for stiff models), zero
+ * crossings located by their root finding, sample hits and announced events
+ * hit exactly through the stop time; at every event instant the switching
+ * conditions are iterated to a consistent set (DESIGN.md section 6).  Scopes
+ * record every accepted step and both sides of every discontinuity.
+ * SPDX-License-Identifier: MIT */
+#include <arkode/arkode_erkstep.h>
+#include <cvode/cvode.h>
+#include <math.h>
+#include <nvector/nvector_serial.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "model.h"
+#include "net.h"
+
+enum {
+    MAX_PASSES = 64,        /* passes of the event loop at one instant         */
+    MAX_SAME_INSTANT = 50,  /* event instants in a row at one time: chattering */
+};
+
+typedef struct Run {
+    Model      *m;
+    SUNContext  ctx;
+    N_Vector    y;
+    int         bdf;
+    void       *mem;
+    SUNMatrix   A;
+    SUNLinearSolver LS;
+    int         n;          /* integrator length: max(nx, 1)                   */
+    int         nzc;
+    int        *roots;
+    double      stop;
+    double      t_last_event;
+    int         same_instant;
+    double      refine_dt;  /* largest spacing of recorded samples (0: none)   */
+    double      last_rec;
+    double      last_progress;   /* wall time of the last progress line */
+} Run;
+
+/*---- evaluation ----*/
+
+static void eval_outputs(Model *m)
+{
+    for (int k = 0; k < m->n_sched; k++)
+        blk_eval_outputs(m, &m->blk[m->sched[k]]);
+    if (m->need_rates)
+        for (int k = 0; k < m->n_sched; k++) {
+            BlockCtx *b = &m->blk[m->sched[k]];
+            if (b->type->rate)
+                b->type->rate(b);
+        }
+}
+
+static void eval_derivs(Model *m)
+{
+    memset(m->dx, 0, (size_t)m->nx * sizeof *m->dx);
+    for (int i = 0; i < m->n_blk; i++) {
+        BlockCtx *b = &m->blk[i];
+        if (b->type->derivs && b->nx)
+            b->type->derivs(b);
+    }
+    for (int n = 0; n < m->n_net; n++)
+        net_derivs(m->net[n], m->x, m->dx);
+}
+
+/* The integrator's vectors are borrowed for the call: blocks read m->x. */
+static int rhs(double t, N_Vector y, N_Vector ydot, void *user)
+{
+    Model *m = user;
+    double *x = m->x, *dx = m->dx;
+    m->x = N_VGetArrayPointer(y);
+    m->dx = N_VGetArrayPointer(ydot);
+    m->t = t;
+    eval_outputs(m);
+    eval_derivs(m);
+    if (!m->nx)
+        m->dx[0] = 0;
+    m->x = x;
+    m->dx = dx;
+    return m->failed ? -1 : 0;
+}
+
+static void eval_zc(Model *m, double *g)
+{
+    for (int i = 0; i < m->n_blk; i++) {
+        BlockCtx *b = &m->blk[i];
+        if (b->nzc && b->type->zc)
+            b->type->zc(b, g + b->zc_off);
+    }
+}
+
+static int roots(double t, N_Vector y, double *g, void *user)
+{
+    Model *m = user;
+    double *x = m->x;
+    m->x = N_VGetArrayPointer(y);
+    m->t = t;
+    eval_outputs(m);
+    eval_zc(m, g);
+    m->x = x;
+    return m->failed ? -1 : 0;
+}
+
+/*---- recording ----*/
+
+static int record(Model *m)
+{
+    for (int s = 0; s < m->n_scope; s++) {
+        ScopeRec *r = &m->scope[s];
+        BlockCtx *b = &m->blk[m->scope_blk[s]];
+        double row[512], *buf = r->n_cols <= 512 ? row : malloc((size_t)r->n_cols * sizeof *buf);
+        for (int k = 0, c = 0; k < b->n_in; k++) {
+            const double *u = blk_in(b, k);
+            for (int j = 0; j < b->in[k].width; j++)
+                buf[c++] = u[j];
+        }
+        int rc = trace_append(r, m->t, buf);
+        if (buf != row)
+            free(buf);
+        if (rc != 0) {
+            diag_err(m->diag, m->file, 0, 0, "out of memory recording scope '%s'", r->path);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/*---- events ----*/
+
+static const char *changed_names(Model *m, const unsigned char *flag, char *buf, size_t len)
+{
+    buf[0] = 0;
+    size_t l = 0;
+    for (int i = 0; i < m->n_blk && l + 80 < len; i++)
+        if (flag[i])
+            l += (size_t)snprintf(buf + l, len - l, "%s'%s'", l ? ", " : "", m->blk[i].path);
+    return buf;
+}
+
+/* Iterate every switching condition at the current instant until nothing
+ * changes; topology changes go through the networks. */
+static int event_loop(Model *m)
+{
+    unsigned char *flag = calloc((size_t)m->n_blk + 1, 1);
+    int rc = 0, pass;
+    for (pass = 0; pass < MAX_PASSES; pass++) {
+        m->event_pass = pass;
+        eval_outputs(m);
+        if (m->failed) {
+            rc = -1;
+            break;
+        }
+        int changed = 0;
+        memset(flag, 0, (size_t)m->n_blk);
+        for (int k = 0; k < m->n_sched; k++) {
+            BlockCtx *b = &m->blk[m->sched[k]];
+            if (b->type->event && b->type->event(b)) {
+                flag[m->sched[k]] = 1;
+                changed = 1;
+            }
+        }
+        int retopo = 0;
+        for (int n = 0; n < m->n_net; n++) {
+            int r = net_retopo(m->net[n], m->x);
+            if (r < 0) {
+                rc = -1;
+                break;
+            }
+            retopo |= r;
+        }
+        if (rc || m->failed) {
+            rc = -1;
+            break;
+        }
+        if (retopo && model_resort(m) != 0) {
+            rc = -1;
+            break;
+        }
+        if (!changed && !retopo)
+            break;
+    }
+    if (rc == 0 && pass == MAX_PASSES) {
+        char names[2048];
+        diag_err(m->diag, m->file, 0, 0, "chattering at t = %.9g s: %s keep switching at this instant",
+                 m->t, changed_names(m, flag, names, sizeof names));
+        diag_hint(m->diag, "the switching conditions of these blocks contradict each other");
+        rc = -1;
+    }
+    m->event_pass = 0;
+    if (rc == 0)
+        eval_outputs(m);
+    free(flag);
+    m->n_events++;
+    return m->failed ? -1 : rc;
+}
+
+/* Sample hits and announced events at time t (within rounding). */
+static double next_time(Model *m, double t)
+{
+    double best = INFINITY;
+    for (int i = 0; i < m->n_blk; i++) {
+        BlockCtx *b = &m->blk[i];
+        if (b->period > 0 && b->next_hit < best)
+            best = b->next_hit;
+        if (b->type->next_event) {
+            double te = b->type->next_event(b);
+            if (te > t && te < best)
+                best = te;
+        }
+    }
+    return best;
+}
+
+static double hit_after(const BlockCtx *b, double t)
+{
+    double k = ceil((t - b->offset) / b->period - 1e-9);
+    double th = b->offset + k * b->period;
+    if (th <= t * (1 + 1e-12) + 1e-300 && th <= t)
+        th = b->offset + (k + 1) * b->period;
+    return th;
+}
+
+static int near_time(double a, double b) { return fabs(a - b) <= 1e-12 * fmax(1, fabs(b)); }
+
+/* At time t: discrete blocks due compute their outputs and update; then the
+ * event loop, since a jump of an input can move a condition past its
+ * threshold without a zero crossing. */
+static int process_instant(Model *m)
+{
+    int any = 0;
+    for (int i = 0; i < m->n_blk; i++) {
+        BlockCtx *b = &m->blk[i];
+        if (b->period > 0 && near_time(b->next_hit, m->t)) {
+            b->hit = 1;
+            any = 1;
+        }
+    }
+    if (any) {
+        eval_outputs(m);
+        for (int i = 0; i < m->n_blk; i++) {
+            BlockCtx *b = &m->blk[i];
+            if (b->hit && b->type->update)
+                b->type->update(b);
+        }
+        for (int i = 0; i < m->n_blk; i++) {
+            BlockCtx *b = &m->blk[i];
+            if (b->hit) {
+                b->hit = 0;
+                b->next_hit = hit_after(b, m->t);
+            }
+        }
+    }
+    return event_loop(m);
+}
+
+/*---- integrator ----*/
+
+static int integ_create(Run *r, double t0)
+{
+    Model *m = r->m;
+    double *y = N_VGetArrayPointer(r->y);
+    memcpy(y, m->x, (size_t)m->nx * sizeof *y);
+    if (!m->nx)
+        y[0] = 0;
+    double rtol = m->sim.reltol;
+    double atol = m->sim.abstol == m->sim.abstol && m->sim.abstol > 0 ? m->sim.abstol : 1e-3 * rtol;
+    double hmax = m->sim.max_step == m->sim.max_step && m->sim.max_step > 0 ? m->sim.max_step : 0;
+    int ok = 1;
+    if (r->bdf) {
+        r->mem = CVodeCreate(CV_BDF, r->ctx);
+        ok = r->mem && CVodeInit(r->mem, rhs, t0, r->y) == 0 && CVodeSStolerances(r->mem, rtol, atol) == 0;
+        r->A = SUNDenseMatrix(r->n, r->n, r->ctx);
+        r->LS = SUNLinSol_Dense(r->y, r->A, r->ctx);
+        ok = ok && CVodeSetLinearSolver(r->mem, r->LS, r->A) == 0 && CVodeSetUserData(r->mem, m) == 0 &&
+             CVodeSetMaxNumSteps(r->mem, 1000000) == 0 && CVodeSetNoInactiveRootWarn(r->mem) == 0;
+        if (ok && hmax)
+            ok = CVodeSetMaxStep(r->mem, hmax) == 0;
+        if (ok && r->nzc)
+            ok = CVodeRootInit(r->mem, r->nzc, roots) == 0;
+    } else {
+        r->mem = ERKStepCreate(rhs, t0, r->y, r->ctx);
+        ok = r->mem && ERKStepSetTableNum(r->mem, ARKODE_DORMAND_PRINCE_7_4_5) == 0 &&
+             ERKStepSStolerances(r->mem, rtol, atol) == 0 && ERKStepSetUserData(r->mem, m) == 0 &&
+             ERKStepSetMaxNumSteps(r->mem, 1000000) == 0 && ERKStepSetNoInactiveRootWarn(r->mem) == 0;
+        if (ok && hmax)
+            ok = ERKStepSetMaxStep(r->mem, hmax) == 0;
+        if (ok && r->nzc)
+            ok = ERKStepRootInit(r->mem, r->nzc, roots) == 0;
+    }
+    if (ok && m->sim.init_step == m->sim.init_step && m->sim.init_step > 0)
+        ok = r->bdf ? CVodeSetInitStep(r->mem, m->sim.init_step) == 0
+                    : ERKStepSetInitStep(r->mem, m->sim.init_step) == 0;
+    if (!ok)
+        diag_err(m->diag, m->file, 0, 0, "cannot set up the %s integrator", r->bdf ? "BDF" : "Dormand-Prince");
+    return ok ? 0 : -1;
+}
+
+static int integ_reinit(Run *r)
+{
+    Model *m = r->m;
+    double *y = N_VGetArrayPointer(r->y);
+    memcpy(y, m->x, (size_t)m->nx * sizeof *y);
+    int rc = r->bdf ? CVodeReInit(r->mem, m->t, r->y) : ERKStepReInit(r->mem, rhs, m->t, r->y);
+    return rc == 0 ? 0 : -1;
+}
+
+static void integ_free(Run *r)
+{
+    if (r->bdf) {
+        CVodeFree(&r->mem);
+        SUNLinSolFree(r->LS);
+        SUNMatDestroy(r->A);
+    } else
+        ERKStepFree(&r->mem);
+}
+
+static const char *flag_text(int bdf, int flag)
+{
+    return bdf ? CVodeGetReturnFlagName(flag) : ERKStepGetReturnFlagName(flag);
+}
+
+/* Record interpolated samples inside the last step so that traces are never
+ * coarser than refine_dt (peaks and plots stay faithful at large steps). */
+static int record_refined(Run *r, double t_end)
+{
+    Model *m = r->m;
+    if (!(r->refine_dt > 0) || t_end - r->last_rec <= r->refine_dt * 1.0001)
+        return 0;
+    int n = (int)ceil((t_end - r->last_rec) / r->refine_dt) - 1;
+    double t0 = r->last_rec, h = (t_end - t0) / (n + 1);
+    N_Vector yi = N_VClone(r->y);
+    double *x = m->x;
+    int rc = 0;
+    for (int k = 1; k <= n && rc == 0; k++) {
+        double ti = t0 + k * h;
+        int f = r->bdf ? CVodeGetDky(r->mem, ti, 0, yi) : ERKStepGetDky(r->mem, ti, 0, yi);
+        if (f != 0)
+            break;
+        m->x = N_VGetArrayPointer(yi);
+        m->t = ti;
+        eval_outputs(m);
+        rc = record(m);
+        m->x = x;
+    }
+    N_VDestroy(yi);
+    return rc;
+}
+
+static void progress(Run *r, int force)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    double now = (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+    if (!force && now - r->last_progress < 0.25)
+        return;
+    r->last_progress = now;
+    fprintf(stderr, "\r  t = %-10.4g of %g s (%3.0f%%)%s", r->m->t, r->stop,
+            100 * r->m->t / (r->stop > 0 ? r->stop : 1), force ? "\n" : "");
+}
+
+int sim_run(Model *m, const SimOpts *o)
+{
+    Run r = { .m = m };
+    double t0 = m->sim.start == m->sim.start ? m->sim.start : 0;
+    r.stop = o && o->stop == o->stop ? o->stop : m->sim.stop == m->sim.stop ? m->sim.stop : 1.0;
+    if (!(r.stop > t0)) {
+        diag_err(m->diag, m->file, 0, 0, "stop time %g must be after the start time %g", r.stop, t0);
+        return -1;
+    }
+    r.bdf = m->sim.solver && strcmp(m->sim.solver, "bdf") == 0;
+    r.n = m->nx > 0 ? m->nx : 1;
+    r.nzc = m->nzc;
+    r.roots = calloc((size_t)r.nzc + 1, sizeof *r.roots);
+    r.refine_dt = (r.stop - t0) / 5000;
+    int show = o && o->progress && isatty(2);
+    if (SUNContext_Create(NULL, &r.ctx) != 0) {
+        diag_err(m->diag, m->file, 0, 0, "cannot create the SUNDIALS context");
+        free(r.roots);
+        return -1;
+    }
+    r.y = N_VNew_Serial(r.n, r.ctx);
+    int rc = 0;
+
+    /* the initial instant: first hits, consistent modes, one sample */
+    m->t = t0;
+    m->at_start = 1;
+    for (int i = 0; i < m->n_blk; i++) {
+        BlockCtx *b = &m->blk[i];
+        if (b->period > 0)
+            b->next_hit = b->offset >= t0 ? b->offset : hit_after(b, t0);
+    }
+    rc = process_instant(m);
+    m->at_start = 0;
+    if (rc == 0)
+        rc = record(m);
+    r.last_rec = t0;
+    if (rc == 0)
+        rc = integ_create(&r, t0);
+
+    while (rc == 0 && m->t < r.stop) {
+        double tnext = fmin(r.stop, next_time(m, m->t));
+        int f = r.bdf ? CVodeSetStopTime(r.mem, tnext) : ERKStepSetStopTime(r.mem, tnext);
+        double tret = m->t;
+        if (f == 0)
+            f = r.bdf ? CVode(r.mem, tnext, r.y, &tret, CV_ONE_STEP)
+                      : ERKStepEvolve(r.mem, tnext, r.y, &tret, ARK_ONE_STEP);
+        if (f < 0) {
+            if (!m->failed)
+                diag_err(m->diag, m->file, 0, 0, "integration failed at t = %.9g s: %s", tret,
+                         flag_text(r.bdf, f));
+            rc = -1;
+            break;
+        }
+        m->n_steps++;
+        rc = record_refined(&r, tret);
+        memcpy(m->x, N_VGetArrayPointer(r.y), (size_t)m->nx * sizeof *m->x);
+        m->t = tret;
+        eval_outputs(m);
+        if (rc == 0)
+            rc = record(m);
+        r.last_rec = tret;
+        int root = r.bdf ? f == CV_ROOT_RETURN : f == ARK_ROOT_RETURN;
+        int at_next = near_time(tret, tnext) && tnext < r.stop;
+        if (rc == 0 && (root || at_next)) {
+            if (near_time(tret, r.t_last_event)) {
+                if (++r.same_instant > MAX_SAME_INSTANT) {
+                    unsigned char *flag = calloc((size_t)m->n_blk + 1, 1);
+                    if (root && (r.bdf ? CVodeGetRootInfo(r.mem, r.roots) : ERKStepGetRootInfo(r.mem, r.roots)) == 0)
+                        for (int i = 0; i < m->n_blk; i++)
+                            for (int k = 0; k < m->blk[i].nzc; k++)
+                                flag[i] |= r.roots[m->blk[i].zc_off + k] != 0;
+                    char names[2048];
+                    diag_err(m->diag, m->file, 0, 0, "chattering at t = %.9g s: %s switch again and again at this instant",
+                             tret, changed_names(m, flag, names, sizeof names));
+                    free(flag);
+                    rc = -1;
+                    break;
+                }
+            } else
+                r.same_instant = 0;
+            r.t_last_event = tret;
+            if (at_next)
+                m->t = tnext;    /* exactly the hit time */
+            rc = process_instant(m);
+            if (rc == 0)
+                rc = record(m);
+            if (rc == 0 && integ_reinit(&r) != 0) {
+                diag_err(m->diag, m->file, 0, 0, "cannot restart the integrator at t = %.9g s", m->t);
+                rc = -1;
+            }
+        }
+        if (show)
+            progress(&r, 0);
+    }
+    if (show)
+        progress(&r, 1);
+    integ_free(&r);
+    N_VDestroy(r.y);
+    SUNContext_Free(&r.ctx);
+    free(r.roots);
+    return rc;
+}

@@ -1,0 +1,49 @@
+#!/bin/sh
+# `make bench`: medians over several runs of whole `flange` processes and of
+# the renderer; printed, never asserted.
+F=build/flange
+N=${BENCH_RUNS:-21}
+mkdir -p build/bench
+
+# median wall time in ms of N runs of a command
+median() {
+    i=0; : > build/bench/times
+    while [ $i -lt $N ]; do
+        s=$(date +%s%N); "$@" >/dev/null 2>&1; e=$(date +%s%N)
+        echo $(( (e - s) / 1000 )) >> build/bench/times; i=$((i + 1))
+    done
+    sort -n build/bench/times | awk '{a[NR]=$1} END {m=a[int((NR+1)/2)]; printf "%.2f", m/1000}'
+}
+
+# A 100-block signal model: a sine through a chain of gains, sums and
+# integrators into a scope.
+gen100() {
+    awk 'BEGIN {
+        print "{ \"flange\": 1, \"name\": \"signal100\", \"simulation\": { \"stop\": 1 },"
+        print "  \"blocks\": ["
+        print "    { \"type\": \"Sine\", \"name\": \"b0\", \"amplitude\": 1, \"frequency\": 10 },"
+        for (i = 1; i <= 98; i++) {
+            if (i % 10 == 0) printf "    { \"type\": \"Integrator\", \"name\": \"b%d\" },\n", i
+            else if (i % 10 == 5) printf "    { \"type\": \"Sum\", \"name\": \"b%d\", \"signs\": \"+-\" },\n", i
+            else printf "    { \"type\": \"Gain\", \"name\": \"b%d\", \"K\": 1.001 },\n", i
+        }
+        print "    { \"type\": \"Scope\", \"name\": \"Scope\", \"inputs\": [\"y\"] } ],"
+        print "  \"signals\": ["
+        for (i = 1; i <= 98; i++) {
+            if (i % 10 == 5) printf "    { \"from\": \"b%d\", \"to\": \"b%d.1\" }, { \"from\": \"b0\", \"to\": \"b%d.2\" },\n", i-1, i, i
+            else printf "    { \"from\": \"b%d\", \"to\": \"b%d\" },\n", i-1, i
+        }
+        print "    { \"from\": \"b98\", \"to\": \"Scope.y\" } ] }"
+    }' > build/bench/signal100.json
+}
+gen100
+
+printf '%-58s %10s %10s\n' "benchmark (median of $N runs)" "ms" "target"
+printf '%-58s %10s %10s\n' "100-block signal model, 1 s, whole process (--no-png)" \
+    "$(median $F run build/bench/signal100.json -o build/bench/out100 --no-png -q)" "< 20"
+printf '%-58s %10s %10s\n' "mechanical_domain_2, 5 s, whole process (--no-png)" \
+    "$(median $F run models/mechanical_domain_2.json -o build/bench/m2 --no-png -q)" "<= 5"
+$F run models/mechanical_domain_2.json -o build/bench/m2 --no-png | tail -n 1
+if [ -x build/bench_render ]; then
+    build/bench_render
+fi

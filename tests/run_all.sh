@@ -1,0 +1,30 @@
+#!/bin/sh
+# Run every unit-test program given, then the command-line tests; print the
+# totals as "N passed, N failed" and fail if anything failed.
+pass=0; fail=0; broken=""
+for t in "$@"; do
+    out=$("$t" 2>&1); rc=$?
+    line=$(printf '%s\n' "$out" | grep -E '[0-9]+ passed, [0-9]+ failed' | tail -n 1)
+    p=$(printf '%s' "$line" | sed -E 's/.* ([0-9]+) passed.*/\1/'); f=$(printf '%s' "$line" | sed -E 's/.* ([0-9]+) failed.*/\1/')
+    [ -n "$p" ] || { p=0; f=1; }
+    [ $rc -ne 0 ] && [ "$f" = 0 ] && f=1
+    pass=$((pass + p)); fail=$((fail + f))
+    if [ "$f" != 0 ]; then
+        broken="$broken $t"
+        printf '%s\n' "$out" | grep -v ' passed, ' | head -n 40
+    fi
+    printf '  %-40s %s\n' "$(basename "$t")" "$p passed, $f failed"
+done
+if [ -x tests/cli.sh ] || [ -f tests/cli.sh ]; then
+    out=$(bash tests/cli.sh 2>&1); rc=$?
+    line=$(printf '%s\n' "$out" | grep -E '^cli: [0-9]+ passed, [0-9]+ failed' | tail -n 1)
+    p=$(printf '%s' "$line" | sed -E 's/.* ([0-9]+) passed.*/\1/'); f=$(printf '%s' "$line" | sed -E 's/.* ([0-9]+) failed.*/\1/')
+    [ -n "$p" ] || { p=0; f=1; }
+    [ $rc -ne 0 ] && [ "$f" = 0 ] && f=1
+    pass=$((pass + p)); fail=$((fail + f))
+    [ "$f" != 0 ] && { broken="$broken cli"; printf '%s\n' "$out" | grep -E 'FAIL' | head -n 40; }
+    printf '  %-40s %s\n' "cli.sh" "$p passed, $f failed"
+fi
+[ -n "$broken" ] && echo "failing:$broken"
+echo "$pass passed, $fail failed"
+[ "$fail" = 0 ]
