@@ -11,7 +11,7 @@ B        = build
 
 # Debian 12 packages the build and the tests need (`make deps` installs them).
 DEB_PKGS = gcc make pkg-config libjansson-dev libsundials-dev liblapacke-dev \
-           libosmesa6-dev libpng-dev libfreetype-dev fonts-dejavu-core
+           libosmesa6-dev libpng-dev libfreetype-dev libfftw3-dev fonts-dejavu-core
 
 ENGINE_O = $(B)/src/diag.o $(B)/src/expr.o $(B)/src/dgm_read.o $(B)/src/dgm_edit.o \
            $(B)/src/compile.o $(B)/src/blkctx.o $(B)/src/netla.o $(B)/src/net.o \
@@ -25,7 +25,7 @@ RENDER_O = $(B)/render/glctx_osmesa.o $(B)/render/plot_gl.o $(B)/render/text.o \
 CLI_O    = $(B)/src/main.o
 
 ENGINE_LIBS = -ljansson -lsundials_arkode -lsundials_cvode -lsundials_nvecserial \
-              -lsundials_sunlinsoldense -lsundials_sunmatrixdense -llapacke -llapack -lblas -lm -ldl
+              -lsundials_sunlinsoldense -lsundials_sunmatrixdense -llapacke -llapack -lblas -lfftw3 -lm -ldl
 RENDER_LIBS = -lOSMesa -lpng -lfreetype -lm
 RENDER_CFLAGS = -fPIC $(shell pkg-config --cflags freetype2 2>/dev/null)
 

@@ -345,7 +345,7 @@ static int flatten(Cx *cx, Diagram *g, const char *prefix, ExScope *scope)
                 ex_scope_set(s, mp->name, &x);
                 ex_free(&x);
             }
-            if (run_script(cx, s, sg) != 0)
+            if (run_script(cx, s, sg) != 0 || eval_vars(cx, s, sg, sg->vars, sg->n_vars, "variable") != 0)
                 rc = -1;
             if (cx->n_sub == cx->cap_sub) {
                 cx->cap_sub = cx->cap_sub ? 2 * cx->cap_sub : 8;

@@ -279,20 +279,20 @@ static int integ_create(Run *r, double t0)
         r->A = SUNDenseMatrix(r->n, r->n, r->ctx);
         r->LS = SUNLinSol_Dense(r->y, r->A, r->ctx);
         ok = ok && CVodeSetLinearSolver(r->mem, r->LS, r->A) == 0 && CVodeSetUserData(r->mem, m) == 0 &&
-             CVodeSetMaxNumSteps(r->mem, 1000000) == 0 && CVodeSetNoInactiveRootWarn(r->mem) == 0;
+             CVodeSetMaxNumSteps(r->mem, 1000000) == 0;
         if (ok && hmax)
             ok = CVodeSetMaxStep(r->mem, hmax) == 0;
         if (ok && r->nzc)
-            ok = CVodeRootInit(r->mem, r->nzc, roots) == 0;
+            ok = CVodeRootInit(r->mem, r->nzc, roots) == 0 && CVodeSetNoInactiveRootWarn(r->mem) == 0;
     } else {
         r->mem = ERKStepCreate(rhs, t0, r->y, r->ctx);
         ok = r->mem && ERKStepSetTableNum(r->mem, ARKODE_DORMAND_PRINCE_7_4_5) == 0 &&
              ERKStepSStolerances(r->mem, rtol, atol) == 0 && ERKStepSetUserData(r->mem, m) == 0 &&
-             ERKStepSetMaxNumSteps(r->mem, 1000000) == 0 && ERKStepSetNoInactiveRootWarn(r->mem) == 0;
+             ERKStepSetMaxNumSteps(r->mem, 1000000) == 0;
         if (ok && hmax)
             ok = ERKStepSetMaxStep(r->mem, hmax) == 0;
         if (ok && r->nzc)
-            ok = ERKStepRootInit(r->mem, r->nzc, roots) == 0;
+            ok = ERKStepRootInit(r->mem, r->nzc, roots) == 0 && ERKStepSetNoInactiveRootWarn(r->mem) == 0;
     }
     if (ok && m->sim.init_step == m->sim.init_step && m->sim.init_step > 0)
         ok = r->bdf ? CVodeSetInitStep(r->mem, m->sim.init_step) == 0

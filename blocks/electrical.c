@@ -1,0 +1,366 @@
+/* electrical.c: the electrical block family.  Every element is stamped into
+ * the domain-free network solver (net.c / netla.c) by analogy with the
+ * mechanical ones: voltage is the across value, current the through value.
+ * Two-terminal elements have ports "p" (+, marked) and "n"; a branch's
+ * current is positive from p through the element to n, so the stamps use
+ * a = p, b = n (see blocks/block.h).
+ * SPDX-License-Identifier: MIT */
+#include "registry.h"
+
+#define P NB_PORT(0)
+#define N NB_PORT(1)
+
+static const PhysPortSpec pn_ports[] = { { "p", DOM_ELEC }, { "n", DOM_ELEC } };
+
+/* e_p - e_n = k u + k0, a joint when k = k0 = 0.  Its multiplier is the
+ * current from p through the element to n. */
+static int joint(NetBuild *nb, int in, double k, double k0)
+{
+    const int term[2] = { P, N };
+    const double coef[2] = { 1.0, -1.0 };
+    return nb_con(nb, 2, term, coef, in, k, k0);
+}
+
+/* Parameter bounds are inclusive; these elements need strictly positive values. */
+static int need_positive(BlockCtx *c, int idx, const char *what)
+{
+    double v = blk_p(c, idx);
+    if (!(v > 0.0))
+        return blk_perror(c, idx, "%s must be > 0 (got %g)", what, v);
+    return 0;
+}
+
+/*---- Resistor ----*/
+
+static const ParamSpec resistor_params[] = {
+    { "R", PK_EXPR, NULL, PS_SCALAR, 0.0, NAN, "Ohm",
+      "resistance (0: a short, inf: an open circuit)", NULL },
+};
+
+static int resistor_stamp(BlockCtx *c, NetBuild *nb)
+{
+    double r = blk_p(c, 0);
+    if (r == 0.0)
+        joint(nb, -1, 0.0, 0.0);
+    else
+        nb_cond(nb, P, N, isinf(r) ? 0.0 : 1.0 / r);   /* i = (vp - vn)/R */
+    return 0;
+}
+
+static const BlockType resistor = {
+    .name = "Resistor", .family = "electrical",
+    .help = "ideal resistor: current p->n = (vp - vn)/R",
+    .phys = pn_ports, .n_phys = COUNT(pn_ports),
+    .params = resistor_params, .n_params = COUNT(resistor_params),
+    .flags = BT_PHYSICAL,
+    .stamp = resistor_stamp,
+};
+
+/*---- Inductor ----*/
+
+static const ParamSpec inductor_params[] = {
+    { "L", PK_EXPR, NULL, PS_SCALAR, NAN, NAN, "H", "inductance", NULL },
+    { "i0", PK_EXPR, "0", PS_SCALAR, NAN, NAN, "A", "initial current p->n", NULL },
+};
+
+static int inductor_ports(BlockCtx *c) { return need_positive(c, 0, "the inductance"); }
+
+static int inductor_stamp(BlockCtx *c, NetBuild *nb)
+{
+    nb_ind(nb, P, N, blk_p(c, 0), blk_p(c, 1));          /* L di/dt = vp - vn */
+    return 0;
+}
+
+static const BlockType inductor = {
+    .name = "Inductor", .family = "electrical",
+    .help = "ideal inductor: L di/dt = vp - vn, i from p to n",
+    .phys = pn_ports, .n_phys = COUNT(pn_ports),
+    .params = inductor_params, .n_params = COUNT(inductor_params),
+    .flags = BT_PHYSICAL,
+    .ports = inductor_ports, .stamp = inductor_stamp,
+};
+
+/*---- Capacitor ----*/
+
+static const ParamSpec capacitor_params[] = {
+    { "C", PK_EXPR, NULL, PS_SCALAR, NAN, NAN, "F", "capacitance", NULL },
+    { "v0", PK_EXPR, "0", PS_SCALAR, NAN, NAN, "V", "initial voltage vp - vn", NULL },
+};
+
+static int capacitor_ports(BlockCtx *c) { return need_positive(c, 0, "the capacitance"); }
+
+static int capacitor_stamp(BlockCtx *c, NetBuild *nb)
+{
+    nb_cap(nb, P, N, blk_p(c, 0), blk_p(c, 1));          /* i = C d(vp - vn)/dt */
+    return 0;
+}
+
+static const BlockType capacitor = {
+    .name = "Capacitor", .family = "electrical",
+    .help = "ideal capacitor: current p->n = C d(vp - vn)/dt",
+    .phys = pn_ports, .n_phys = COUNT(pn_ports),
+    .params = capacitor_params, .n_params = COUNT(capacitor_params),
+    .flags = BT_PHYSICAL,
+    .ports = capacitor_ports, .stamp = capacitor_stamp,
+};
+
+/*---- voltage sources ----*/
+
+static const ParamSpec dcv_params[] = {
+    { "V", PK_EXPR, NULL, PS_SCALAR, NAN, NAN, "V", "voltage vp - vn", NULL },
+};
+
+static int dcv_stamp(BlockCtx *c, NetBuild *nb)
+{
+    joint(nb, -1, 0.0, blk_p(c, 0));
+    return 0;
+}
+
+static const BlockType dc_voltage_source = {
+    .name = "DCVoltageSource", .family = "electrical",
+    .help = "ideal constant voltage source: vp - vn = V",
+    .phys = pn_ports, .n_phys = COUNT(pn_ports),
+    .params = dcv_params, .n_params = COUNT(dcv_params),
+    .flags = BT_PHYSICAL,
+    .stamp = dcv_stamp,
+};
+
+static const PortSpec v_in[] = { { "v", 1 } };
+
+static int cvs_stamp(BlockCtx *c, NetBuild *nb)
+{
+    joint(nb, 0, 1.0, 0.0);
+    return 0;
+}
+
+static const BlockType voltage_source = {
+    .name = "VoltageSource", .family = "electrical",
+    .help = "ideal controlled voltage source: vp - vn = input v",
+    .in = v_in, .n_in = COUNT(v_in),
+    .phys = pn_ports, .n_phys = COUNT(pn_ports),
+    .flags = BT_PHYSICAL,
+    .stamp = cvs_stamp,
+};
+
+/*---- CurrentSource ----*/
+
+static const PortSpec i_in[] = { { "i", 1 } };
+
+/* Like PLECS's arrow: the current i enters the source at n and leaves it at
+ * p, i.e. it is driven out of p into the circuit (through n -> p). */
+static int ccs_stamp(BlockCtx *c, NetBuild *nb)
+{
+    nb_src(nb, N, P, 0, 1.0, 0.0);
+    return 0;
+}
+
+static const BlockType current_source = {
+    .name = "CurrentSource", .family = "electrical",
+    .help = "ideal controlled current source: input i flows from n through the source "
+            "to p (out of p into the circuit)",
+    .in = i_in, .n_in = COUNT(i_in),
+    .phys = pn_ports, .n_phys = COUNT(pn_ports),
+    .flags = BT_PHYSICAL,
+    .stamp = ccs_stamp,
+};
+
+/*---- Ground ----*/
+
+static const PhysPortSpec ground_port[] = { { "p", DOM_ELEC } };
+
+static const BlockType ground = {
+    .name = "Ground", .family = "electrical",
+    .help = "electrical ground: the node it is connected to is at 0 V",
+    .phys = ground_port, .n_phys = COUNT(ground_port),
+    .flags = BT_REFERENCE,
+};
+
+/*---- meters ----*/
+
+static const PortSpec v_out[] = { { "v", 1 } };
+static const PortSpec i_out[] = { { "i", 1 } };
+
+/* Ideally compliant: no branch, only a probe of vp - vn. */
+static int voltmeter_stamp(BlockCtx *c, NetBuild *nb)
+{
+    int p = nb_probe(nb);
+    nb_pe(nb, p, P, 1.0);
+    nb_pe(nb, p, N, -1.0);
+    return 0;
+}
+
+static void probe0_output(BlockCtx *c) { blk_out(c, 0)[0] = blk_probe(c, 0); }
+
+static const BlockType voltmeter = {
+    .name = "Voltmeter", .family = "electrical",
+    .help = "ideal voltmeter (no current): output v = vp - vn",
+    .out = v_out, .n_out = COUNT(v_out),
+    .phys = pn_ports, .n_phys = COUNT(pn_ports),
+    .flags = BT_PHYSICAL,
+    .output = probe0_output, .stamp = voltmeter_stamp,
+};
+
+/* Ideally rigid: a joint whose multiplier is the current p -> n. */
+static int ammeter_stamp(BlockCtx *c, NetBuild *nb)
+{
+    int k = joint(nb, -1, 0.0, 0.0);
+    int p = nb_probe(nb);
+    nb_pl(nb, p, k, 1.0);
+    return 0;
+}
+
+static const BlockType ammeter = {
+    .name = "Ammeter", .family = "electrical",
+    .help = "ideal ammeter (no voltage drop): output i = current from p through the meter to n",
+    .out = i_out, .n_out = COUNT(i_out),
+    .phys = pn_ports, .n_phys = COUNT(pn_ports),
+    .flags = BT_PHYSICAL,
+    .output = probe0_output, .stamp = ammeter_stamp,
+};
+
+/*---- IdealSwitch ----*/
+
+static const PortSpec gate_in[] = { { "g", 1 } };
+
+static int switch_setup(BlockCtx *c)
+{
+    blk_set_nmode(c, 1);
+    blk_set_nzc(c, 1);
+    return 0;
+}
+
+static int switch_stamp(BlockCtx *c, NetBuild *nb)
+{
+    if (blk_mode(c)[0])
+        joint(nb, -1, 0.0, 0.0);
+    return 0;
+}
+
+/* The gate's sign changes are events; a piecewise-constant gate changes at
+ * other blocks' events, where the engine runs every event callback. */
+static void switch_zc(BlockCtx *c, double *g) { g[0] = blk_in(c, 0)[0]; }
+
+static int switch_event(BlockCtx *c)
+{
+    double g = blk_in(c, 0)[0];
+    int closed = g != 0.0;
+    if (!closed) {
+        /* A continuous gate that merely passes through zero at this instant
+         * is nonzero on both sides: the switch stays closed. */
+        const double *r = blk_in_rate(c, 0);
+        if (r && r[0] != 0.0 && blk_mode(c)[0])
+            closed = 1;
+    }
+    if (closed == blk_mode(c)[0])
+        return 0;
+    blk_mode(c)[0] = closed;
+    return 1;
+}
+
+static const BlockType ideal_switch = {
+    .name = "IdealSwitch", .family = "electrical",
+    .help = "ideal switch: closed (no voltage drop) while the gate g is nonzero, open otherwise",
+    .in = gate_in, .n_in = COUNT(gate_in),
+    .phys = pn_ports, .n_phys = COUNT(pn_ports),
+    .flags = BT_PHYSICAL,
+    .setup = switch_setup, .zc = switch_zc, .event = switch_event,
+    .stamp = switch_stamp,
+};
+
+/*---- Diode ----*/
+
+/* Ideal by default: on = a joint (or, with Ron > 0, a resistor) behind a
+ * forward voltage Vf; off = open.  Mode 0 off, 1 on.  The switching
+ * condition is continuous within a topology: off, the margin v - Vf (turn
+ * on when it rises through 0); on, the current p->n (turn off when it
+ * falls through 0).  Probes, the same in both modes: */
+enum { D_MARGIN, D_CURRENT, D_EP, D_EN };
+enum { DP_VF, DP_RON };
+
+static const ParamSpec diode_params[] = {
+    { "Vf", PK_EXPR, "0", PS_SCALAR, 0.0, NAN, "V", "forward voltage", NULL },
+    { "Ron", PK_EXPR, "0", PS_SCALAR, 0.0, NAN, "Ohm", "on-resistance (0: ideal)", NULL },
+};
+
+static int diode_setup(BlockCtx *c)
+{
+    blk_set_nmode(c, 1);
+    blk_set_nzc(c, 1);
+    return 0;
+}
+
+static int diode_stamp(BlockCtx *c, NetBuild *nb)
+{
+    double vf = blk_p(c, DP_VF), ron = blk_p(c, DP_RON);
+    int pm = nb_probe(nb), pi = nb_probe(nb), pp = nb_probe(nb), pn = nb_probe(nb);
+    nb_pe(nb, pm, P, 1.0);
+    nb_pe(nb, pm, N, -1.0);
+    nb_pk(nb, pm, -vf);
+    nb_pe(nb, pp, P, 1.0);
+    nb_pe(nb, pn, N, 1.0);
+    if (!blk_mode(c)[0]) {
+        nb_pk(nb, pi, 0.0);
+    } else if (ron > 0.0) {                 /* i = (vp - vn - Vf)/Ron */
+        nb_cond(nb, P, N, 1.0 / ron);
+        if (vf != 0.0)
+            nb_src(nb, P, N, -1, 0.0, -vf / ron);
+        nb_pe(nb, pi, P, 1.0 / ron);
+        nb_pe(nb, pi, N, -1.0 / ron);
+        nb_pk(nb, pi, -vf / ron);
+    } else {                                /* vp - vn = Vf */
+        nb_pl(nb, pi, joint(nb, -1, 0.0, vf), 1.0);
+    }
+    return 0;
+}
+
+static void diode_zc(BlockCtx *c, double *g)
+{
+    g[0] = blk_probe(c, blk_mode(c)[0] ? D_CURRENT : D_MARGIN);
+}
+
+/* Decide the mode at an event instant.  A value within its tolerance of the
+ * threshold sits on it; then only its rate decides, and only on the first
+ * pass of the instant: later passes flip only conditions strictly past the
+ * threshold, so a diode that just turned off with its voltage leaving zero
+ * tangentially (the rectifier's turn-off) is not turned on again.
+ * Tolerances: round-off relative to the node voltages, plus what the value
+ * moves within a time window far below the integrator's root location. */
+static int diode_event(BlockCtx *c)
+{
+    int on = blk_mode(c)[0], first = blk_event_pass(c) == 0;
+    double tau = 1e-12 * (1.0 + fabs(blk_t(c)));
+    double ep = blk_probe(c, D_EP), en = blk_probe(c, D_EN);
+    double rp = blk_probe_rate(c, D_EP), rn = blk_probe_rate(c, D_EN);
+    int flip;
+    if (!on) {
+        double v = blk_probe(c, D_MARGIN), vr = blk_probe_rate(c, D_MARGIN);
+        double tv = 1e-10 * (fabs(ep) + fabs(en) + blk_p(c, DP_VF)) + 1e-13 + fabs(vr) * tau;
+        double tr = 1e-10 * (fabs(rp) + fabs(rn)) + 1e-13;
+        flip = v > tv || (first && v >= -tv && vr > tr);
+    } else {
+        double i = blk_probe(c, D_CURRENT), ir = blk_probe_rate(c, D_CURRENT);
+        double ti = 1e-13 + fabs(ir) * tau;
+        flip = i < -ti || (first && i <= ti && ir < -1e-13);
+    }
+    if (!flip)
+        return 0;
+    blk_mode(c)[0] = !on;
+    return 1;
+}
+
+static const BlockType diode = {
+    .name = "Diode", .family = "electrical",
+    .help = "diode, ideal by default: conducts p->n (anode p) once vp - vn exceeds Vf, "
+            "blocks when its current would reverse",
+    .phys = pn_ports, .n_phys = COUNT(pn_ports),
+    .params = diode_params, .n_params = COUNT(diode_params),
+    .flags = BT_PHYSICAL,
+    .setup = diode_setup, .zc = diode_zc, .event = diode_event,
+    .stamp = diode_stamp,
+};
+
+const BlockType *const electrical_blocks[] = {
+    &resistor, &inductor, &capacitor, &dc_voltage_source, &voltage_source,
+    &current_source, &ground, &voltmeter, &ammeter, &ideal_switch, &diode,
+    NULL,
+};

@@ -1,0 +1,328 @@
+/* sources.c: signal sources without inputs: Constant, Step, Ramp, Sine, Clock.
+ * Every source is vector-capable: its vector parameters broadcast against
+ * each other (a scalar applies to every element) and set the output width.
+ * Step and Ramp change their formula at a known time: they announce it with
+ * next_event and compute their output from a mode flipped in `event`, so the
+ * integrator never steps across the corner.
+ * SPDX-License-Identifier: MIT */
+#include "block.h"
+
+#include <string.h>
+
+/* Element i of a parameter vector of n elements that broadcasts. */
+static double el(const double *v, int n, int i) { return v[n == 1 ? 0 : i]; }
+
+/* Checks that vector parameters idx[0..n-1] broadcast (each has one element
+ * or the same number as the others, none is empty); returns the common
+ * width or -1 after an error naming the clashing parameters. */
+static int bcast_params(BlockCtx *c, const int *idx, int n, const char *const *names)
+{
+    int w = 1, wi = -1;
+    for (int k = 0; k < n; k++) {
+        int m;
+        blk_pv(c, idx[k], &m);
+        if (m == 0)
+            return blk_perror(c, idx[k], "must not be empty");
+        if (m == 1)
+            continue;
+        if (w != 1 && m != w)
+            return blk_perror(c, idx[k], "has %d elements but '%s' has %d; vector parameters "
+                              "must have one element or the same number", m, names[wi], w);
+        w = m;
+        wi = k;
+    }
+    return w;
+}
+
+static const PortSpec out1[] = { { "1", 0 } };
+
+/*---- Constant: y = value ----*/
+
+enum { CONST_VALUE, CONST_NP };
+static const ParamSpec const_par[] = {
+    { .name = "value", .kind = PK_EXPR, .deflt = "1", .shape = PS_VECTOR, .lo = NAN, .hi = NAN,
+      .unit = "", .help = "output value; a vector gives a vector signal" },
+};
+_Static_assert(COUNT(const_par) == CONST_NP, "Constant parameter table");
+
+static int const_ports(BlockCtx *c)
+{
+    int n;
+    blk_pv(c, CONST_VALUE, &n);
+    return n > 0 ? 0 : blk_perror(c, CONST_VALUE, "must not be empty");
+}
+
+static void const_widths(BlockCtx *c)
+{
+    int n;
+    blk_pv(c, CONST_VALUE, &n);
+    blk_set_out_width(c, 0, n);
+}
+
+static void const_output(BlockCtx *c)
+{
+    int n;
+    const double *v = blk_pv(c, CONST_VALUE, &n);
+    memcpy(blk_out(c, 0), v, (size_t)n * sizeof *v);
+}
+
+/* Every piecewise-constant source: the output does not move between events. */
+static int zero_rate(BlockCtx *c)
+{
+    double *r = blk_out_rate(c, 0);
+    for (int i = 0, w = blk_out_width(c, 0); i < w; i++)
+        r[i] = 0;
+    return 0;
+}
+
+static const BlockType constant = {
+    .name = "Constant", .family = "sources", .help = "constant signal (scalar or vector)",
+    .out = out1, .n_out = 1, .params = const_par, .n_params = CONST_NP,
+    .ports = const_ports, .widths = const_widths, .output = const_output, .rate = zero_rate,
+};
+
+/*---- Step: y = before for t < time, after from t = time on ----*/
+
+enum { STEP_TIME, STEP_BEFORE, STEP_AFTER, STEP_NP };
+static const ParamSpec step_par[] = {
+    { .name = "time", .kind = PK_EXPR, .deflt = "1", .shape = PS_SCALAR, .lo = NAN, .hi = NAN,
+      .unit = "s", .help = "step time; the output is 'after' from this instant on" },
+    { .name = "before", .kind = PK_EXPR, .deflt = "0", .shape = PS_VECTOR, .lo = NAN, .hi = NAN,
+      .unit = "", .help = "output before the step (scalar or vector)" },
+    { .name = "after", .kind = PK_EXPR, .deflt = "1", .shape = PS_VECTOR, .lo = NAN, .hi = NAN,
+      .unit = "", .help = "output after the step (scalar or vector)" },
+};
+_Static_assert(COUNT(step_par) == STEP_NP, "Step parameter table");
+
+static const int step_vec[] = { STEP_BEFORE, STEP_AFTER };
+static const char *const step_vec_names[] = { "before", "after" };
+
+static int step_ports(BlockCtx *c)
+{
+    return bcast_params(c, step_vec, 2, step_vec_names) < 0 ? -1 : 0;
+}
+
+static void step_widths(BlockCtx *c)
+{
+    int nb, na;
+    blk_pv(c, STEP_BEFORE, &nb);
+    blk_pv(c, STEP_AFTER, &na);
+    blk_set_out_width(c, 0, nb > na ? nb : na);
+}
+
+/* mode[0]: 1 once the step has happened. */
+static int step_setup(BlockCtx *c)
+{
+    blk_set_nmode(c, 1);
+    return 0;
+}
+
+static int step_init(BlockCtx *c)
+{
+    blk_mode(c)[0] = blk_t(c) >= blk_p(c, STEP_TIME);
+    return 0;
+}
+
+static void step_output(BlockCtx *c)
+{
+    int n;
+    const double *v = blk_pv(c, blk_mode(c)[0] ? STEP_AFTER : STEP_BEFORE, &n);
+    double *y = blk_out(c, 0);
+    for (int i = 0, w = blk_out_width(c, 0); i < w; i++)
+        y[i] = el(v, n, i);
+}
+
+static int step_event(BlockCtx *c)
+{
+    int on = blk_t(c) >= blk_p(c, STEP_TIME);
+    int *m = blk_mode(c);
+    if (m[0] == on)
+        return 0;
+    m[0] = on;
+    return 1;
+}
+
+static double step_next(BlockCtx *c)
+{
+    double ts = blk_p(c, STEP_TIME);
+    return !blk_mode(c)[0] && ts > blk_t(c) ? ts : INFINITY;
+}
+
+static const BlockType step = {
+    .name = "Step", .family = "sources", .help = "step from 'before' to 'after' at 'time'",
+    .out = out1, .n_out = 1, .params = step_par, .n_params = STEP_NP,
+    .ports = step_ports, .widths = step_widths, .setup = step_setup, .init = step_init,
+    .output = step_output, .event = step_event, .next_event = step_next, .rate = zero_rate,
+};
+
+/*---- Ramp: y = x0 + slope * max(0, t - start) ----*/
+
+enum { RAMP_SLOPE, RAMP_START, RAMP_X0, RAMP_NP };
+static const ParamSpec ramp_par[] = {
+    { .name = "slope", .kind = PK_EXPR, .deflt = "1", .shape = PS_VECTOR, .lo = NAN, .hi = NAN,
+      .unit = "1/s", .help = "rate of rise after the start time (scalar or vector)" },
+    { .name = "start", .kind = PK_EXPR, .deflt = "0", .shape = PS_SCALAR, .lo = NAN, .hi = NAN,
+      .unit = "s", .help = "time at which the ramp starts rising" },
+    { .name = "x0", .kind = PK_EXPR, .deflt = "0", .shape = PS_VECTOR, .lo = NAN, .hi = NAN,
+      .unit = "", .help = "output before the start time (scalar or vector)" },
+};
+_Static_assert(COUNT(ramp_par) == RAMP_NP, "Ramp parameter table");
+
+static const int ramp_vec[] = { RAMP_SLOPE, RAMP_X0 };
+static const char *const ramp_vec_names[] = { "slope", "x0" };
+
+static int ramp_ports(BlockCtx *c)
+{
+    return bcast_params(c, ramp_vec, 2, ramp_vec_names) < 0 ? -1 : 0;
+}
+
+static void ramp_widths(BlockCtx *c)
+{
+    int ns, nx;
+    blk_pv(c, RAMP_SLOPE, &ns);
+    blk_pv(c, RAMP_X0, &nx);
+    blk_set_out_width(c, 0, ns > nx ? ns : nx);
+}
+
+/* mode[0]: 1 once the ramp has started (the corner is an event). */
+static int ramp_init(BlockCtx *c)
+{
+    blk_mode(c)[0] = blk_t(c) >= blk_p(c, RAMP_START);
+    return 0;
+}
+
+static void ramp_output(BlockCtx *c)
+{
+    int ns, nx;
+    const double *s = blk_pv(c, RAMP_SLOPE, &ns), *x0 = blk_pv(c, RAMP_X0, &nx);
+    double dt = blk_mode(c)[0] ? blk_t(c) - blk_p(c, RAMP_START) : 0;
+    double *y = blk_out(c, 0);
+    for (int i = 0, w = blk_out_width(c, 0); i < w; i++)
+        y[i] = el(x0, nx, i) + el(s, ns, i) * dt;
+}
+
+static int ramp_event(BlockCtx *c)
+{
+    int on = blk_t(c) >= blk_p(c, RAMP_START);
+    int *m = blk_mode(c);
+    if (m[0] == on)
+        return 0;
+    m[0] = on;
+    return 1;
+}
+
+static double ramp_next(BlockCtx *c)
+{
+    double ts = blk_p(c, RAMP_START);
+    return !blk_mode(c)[0] && ts > blk_t(c) ? ts : INFINITY;
+}
+
+static int ramp_rate(BlockCtx *c)
+{
+    int ns;
+    const double *s = blk_pv(c, RAMP_SLOPE, &ns);
+    int on = blk_mode(c)[0];
+    double *r = blk_out_rate(c, 0);
+    for (int i = 0, w = blk_out_width(c, 0); i < w; i++)
+        r[i] = on ? el(s, ns, i) : 0;
+    return 0;
+}
+
+static const BlockType ramp = {
+    .name = "Ramp", .family = "sources", .help = "ramp of 'slope' starting at 'start' from 'x0'",
+    .out = out1, .n_out = 1, .params = ramp_par, .n_params = RAMP_NP,
+    .ports = ramp_ports, .widths = ramp_widths, .setup = step_setup, .init = ramp_init,
+    .output = ramp_output, .event = ramp_event, .next_event = ramp_next, .rate = ramp_rate,
+};
+
+/*---- Sine: y = amplitude * sin(frequency * t + phase) + bias ----*/
+
+enum { SINE_AMPLITUDE, SINE_FREQUENCY, SINE_PHASE, SINE_BIAS, SINE_NP };
+static const ParamSpec sine_par[] = {
+    { .name = "amplitude", .kind = PK_EXPR, .deflt = "1", .shape = PS_VECTOR, .lo = NAN, .hi = NAN,
+      .unit = "", .help = "peak value of the sine (scalar or vector)" },
+    { .name = "frequency", .kind = PK_EXPR, .deflt = "1", .shape = PS_VECTOR, .lo = NAN, .hi = NAN,
+      .unit = "rad/s", .help = "angular frequency in rad/s, as in PLECS (2*pi*f for f in Hz)" },
+    { .name = "phase", .kind = PK_EXPR, .deflt = "0", .shape = PS_VECTOR, .lo = NAN, .hi = NAN,
+      .unit = "rad", .help = "phase at t = 0" },
+    { .name = "bias", .kind = PK_EXPR, .deflt = "0", .shape = PS_VECTOR, .lo = NAN, .hi = NAN,
+      .unit = "", .help = "offset added to the sine" },
+};
+_Static_assert(COUNT(sine_par) == SINE_NP, "Sine parameter table");
+
+static const int sine_vec[] = { SINE_AMPLITUDE, SINE_FREQUENCY, SINE_PHASE, SINE_BIAS };
+static const char *const sine_vec_names[] = { "amplitude", "frequency", "phase", "bias" };
+
+static int sine_ports(BlockCtx *c)
+{
+    return bcast_params(c, sine_vec, SINE_NP, sine_vec_names) < 0 ? -1 : 0;
+}
+
+static void sine_widths(BlockCtx *c)
+{
+    int w = 1;
+    for (int k = 0; k < SINE_NP; k++) {
+        int n;
+        blk_pv(c, sine_vec[k], &n);
+        if (n > w)
+            w = n;
+    }
+    blk_set_out_width(c, 0, w);
+}
+
+typedef struct { const double *a, *f, *p, *b; int na, nf, np, nb; } SineP;
+
+static SineP sine_params(const BlockCtx *c)
+{
+    SineP s;
+    s.a = blk_pv(c, SINE_AMPLITUDE, &s.na);
+    s.f = blk_pv(c, SINE_FREQUENCY, &s.nf);
+    s.p = blk_pv(c, SINE_PHASE, &s.np);
+    s.b = blk_pv(c, SINE_BIAS, &s.nb);
+    return s;
+}
+
+static void sine_output(BlockCtx *c)
+{
+    SineP s = sine_params(c);
+    double t = blk_t(c), *y = blk_out(c, 0);
+    for (int i = 0, w = blk_out_width(c, 0); i < w; i++)
+        y[i] = el(s.a, s.na, i) * sin(el(s.f, s.nf, i) * t + el(s.p, s.np, i)) + el(s.b, s.nb, i);
+}
+
+static int sine_rate(BlockCtx *c)
+{
+    SineP s = sine_params(c);
+    double t = blk_t(c), *r = blk_out_rate(c, 0);
+    for (int i = 0, w = blk_out_width(c, 0); i < w; i++) {
+        double f = el(s.f, s.nf, i);
+        r[i] = el(s.a, s.na, i) * f * cos(f * t + el(s.p, s.np, i));
+    }
+    return 0;
+}
+
+static const BlockType sine = {
+    .name = "Sine", .family = "sources",
+    .help = "sine wave amplitude*sin(frequency*t + phase) + bias, frequency in rad/s",
+    .out = out1, .n_out = 1, .params = sine_par, .n_params = SINE_NP,
+    .ports = sine_ports, .widths = sine_widths, .output = sine_output, .rate = sine_rate,
+};
+
+/*---- Clock: y = t ----*/
+
+static const PortSpec clock_out[] = { { "1", 1 } };
+
+static void clock_output(BlockCtx *c) { blk_out(c, 0)[0] = blk_t(c); }
+
+static int clock_rate(BlockCtx *c)
+{
+    blk_out_rate(c, 0)[0] = 1;
+    return 0;
+}
+
+static const BlockType clock_blk = {
+    .name = "Clock", .family = "sources", .help = "simulation time t",
+    .out = clock_out, .n_out = 1, .output = clock_output, .rate = clock_rate,
+};
+
+const BlockType *const sources_blocks[] = { &constant, &step, &ramp, &sine, &clock_blk, NULL };

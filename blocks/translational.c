@@ -1,0 +1,217 @@
+/* translational.c: the translational mechanical family.  Every element but
+ * the Rack and Pinion is the twin of a rotational one: the same callbacks
+ * (defined in rotational.c) with the same parameter order, other names and
+ * units.  Port A is the unmarked flange, B the marked one; forces flow from A
+ * to B, speeds are of B relative to A.
+ * SPDX-License-Identifier: MIT */
+#include "registry.h"
+
+/* Defined in rotational.c (which declares them too). */
+int  mech_ref_ports(BlockCtx *c);
+int  mech_body_ports(BlockCtx *c);
+int  mech_body_stamp(BlockCtx *c, NetBuild *nb);
+int  mech_through_stamp(BlockCtx *c, NetBuild *nb);
+int  mech_const_through_stamp(BlockCtx *c, NetBuild *nb);
+int  mech_speed_stamp(BlockCtx *c, NetBuild *nb);
+int  mech_spring_ports(BlockCtx *c);
+int  mech_spring_stamp(BlockCtx *c, NetBuild *nb);
+int  mech_damper_stamp(BlockCtx *c, NetBuild *nb);
+int  mech_friction_ports(BlockCtx *c);
+int  mech_switch_setup(BlockCtx *c);
+int  mech_friction_init(BlockCtx *c);
+int  mech_friction_stamp(BlockCtx *c, NetBuild *nb);
+void mech_friction_zc(BlockCtx *c, double *g);
+int  mech_friction_event(BlockCtx *c);
+void mech_mode_output(BlockCtx *c);
+int  mech_stop_stamp(BlockCtx *c, NetBuild *nb);
+void mech_stop_derivs(BlockCtx *c);
+int  mech_backlash_ports(BlockCtx *c);
+int  mech_backlash_init(BlockCtx *c);
+void mech_backlash_zc(BlockCtx *c, double *g);
+int  mech_backlash_event(BlockCtx *c);
+int  mech_hardstop_ports(BlockCtx *c);
+int  mech_hardstop_init(BlockCtx *c);
+void mech_hardstop_zc(BlockCtx *c, double *g);
+int  mech_hardstop_event(BlockCtx *c);
+
+static int stop_setup(BlockCtx *c)
+{
+    blk_set_nx(c, 1);
+    return mech_switch_setup(c);
+}
+
+/*---- rack and pinion ----*/
+
+enum { ROT = NB_PORT(0), TRANS = NB_PORT(1) };
+
+static int rack_ports(BlockCtx *c)
+{
+    double r = blk_p(c, 0);
+    return r != 0 && isfinite(r) ? 0 : blk_perror(c, 0, "must be nonzero and finite (it is %g)", r);
+}
+
+/* v = R w as R e_rot - e_trans = 0: the multiplier is the force pushed into
+ * the translational flange, and the torque taken from the pinion is R times
+ * it (tau = R F, lossless). */
+static int rack_stamp(BlockCtx *c, NetBuild *nb)
+{
+    const int term[2] = { ROT, TRANS };
+    const double coef[2] = { blk_p(c, 0), -1.0 };
+    nb_con(nb, 2, term, coef, -1, 0.0, 0.0);
+    return 0;
+}
+
+/*---- descriptors ----*/
+
+static const PhysPortSpec ab[] = { { "A", DOM_TRANS }, { "B", DOM_TRANS } };
+static const PhysPortSpec ref_port[] = { { "A", DOM_TRANS } };
+static const PhysPortSpec rack_port[] = { { "rot", DOM_ROT }, { "trans", DOM_TRANS } };
+static const PortSpec state_out[] = { { "state", 1 } };
+static const PortSpec f_in[] = { { "F", 1 } };
+static const PortSpec v_in[] = { { "v", 1 } };
+
+#define REF_PARAM { "reference", PK_BOOL, "1", PS_SCALAR, NAN, NAN, "", \
+                    "second flange (A) connected to the reference frame", NULL }
+
+static const ParamSpec mass_params[] = {
+    { "m", PK_EXPR, NULL, PS_SCALAR, 0, NAN, "kg", "mass", NULL },
+    { "v0", PK_EXPR, "0", PS_SCALAR, NAN, NAN, "m/s", "initial speed", NULL },
+    { "x0", PK_EXPR, "0", PS_SCALAR, NAN, NAN, "m", "initial position (no effect on the dynamics)", NULL },
+};
+
+static const BlockType mass = {
+    .name = "Mass", .family = "translational",
+    .help = "sliding body: m dv/dt = sum of the forces into its two rigidly joined flanges",
+    .phys = ab, .n_phys = 2, .params = mass_params, .n_params = COUNT(mass_params),
+    .flags = BT_PHYSICAL | BT_MAY_FLOAT,
+    .ports = mech_body_ports, .stamp = mech_body_stamp,
+};
+
+static const ParamSpec ref_params[] = { REF_PARAM };
+
+static const BlockType force_source = {
+    .name = "ForceSource", .family = "translational",
+    .help = "controlled force from flange A to flange B (input F)",
+    .in = f_in, .n_in = 1, .phys = ab, .n_phys = 2,
+    .params = ref_params, .n_params = COUNT(ref_params),
+    .flags = BT_PHYSICAL, .ports = mech_ref_ports, .stamp = mech_through_stamp,
+};
+
+static const ParamSpec cforce_params[] = {
+    REF_PARAM,
+    { "F", PK_EXPR, "1", PS_SCALAR, NAN, NAN, "N", "force from A to B", NULL },
+};
+
+static const BlockType constant_force = {
+    .name = "ConstantForce", .family = "translational",
+    .help = "constant force F from flange A to flange B",
+    .phys = ab, .n_phys = 2, .params = cforce_params, .n_params = COUNT(cforce_params),
+    .flags = BT_PHYSICAL, .ports = mech_ref_ports, .stamp = mech_const_through_stamp,
+};
+
+static const BlockType speed_source = {
+    .name = "TranslationalSpeedSource", .family = "translational",
+    .help = "controlled speed of flange B relative to flange A (input v)",
+    .in = v_in, .n_in = 1, .phys = ab, .n_phys = 2,
+    .params = ref_params, .n_params = COUNT(ref_params),
+    .flags = BT_PHYSICAL, .ports = mech_ref_ports, .stamp = mech_speed_stamp,
+};
+
+static const ParamSpec spring_params[] = {
+    { "c", PK_EXPR, NULL, PS_SCALAR, 0, NAN, "N/m", "spring constant", NULL },
+    { "x0", PK_EXPR, "0", PS_SCALAR, NAN, NAN, "m", "equilibrium (unstretched) displacement", NULL },
+    { "dx0", PK_EXPR, "0", PS_SCALAR, NAN, NAN, "m", "initial deformation", NULL },
+};
+
+static const BlockType spring = {
+    .name = "TranslationalSpring", .family = "translational",
+    .help = "ideal spring: force from A to B = -c (deformation)",
+    .phys = ab, .n_phys = 2, .params = spring_params, .n_params = COUNT(spring_params),
+    .flags = BT_PHYSICAL, .ports = mech_spring_ports, .stamp = mech_spring_stamp,
+};
+
+static const ParamSpec damper_params[] = {
+    { "D", PK_EXPR, NULL, PS_SCALAR, 0, NAN, "N*s/m", "damper constant", NULL },
+    { "x0", PK_EXPR, "0", PS_SCALAR, NAN, NAN, "m", "initial displacement (no effect on the dynamics)", NULL },
+};
+
+static const BlockType damper = {
+    .name = "TranslationalDamper", .family = "translational",
+    .help = "ideal viscous damper: force from A to B = -D (speed of B relative to A)",
+    .phys = ab, .n_phys = 2, .params = damper_params, .n_params = COUNT(damper_params),
+    .flags = BT_PHYSICAL, .stamp = mech_damper_stamp,
+};
+
+static const ParamSpec friction_params[] = {
+    { "F_brk", PK_EXPR, NULL, PS_SCALAR, 0, NAN, "N", "breakaway friction force", NULL },
+    { "F_C", PK_EXPR, NULL, PS_SCALAR, 0, NAN, "N", "Coulomb friction force (<= F_brk)", NULL },
+    { "c_v", PK_EXPR, "0", PS_SCALAR, 0, NAN, "N*s/m", "viscous friction coefficient", NULL },
+};
+
+static const BlockType friction = {
+    .name = "TranslationalFriction", .family = "translational",
+    .help = "stick/slip friction between A and B: stuck up to F_brk, sliding -(F_C sign v + c_v v); "
+            "output state -1/0/+1",
+    .out = state_out, .n_out = 1, .phys = ab, .n_phys = 2,
+    .params = friction_params, .n_params = COUNT(friction_params),
+    .flags = BT_PHYSICAL | BT_PROBE_STATIC,
+    .ports = mech_friction_ports, .setup = mech_switch_setup, .init = mech_friction_init,
+    .output = mech_mode_output, .zc = mech_friction_zc, .event = mech_friction_event,
+    .stamp = mech_friction_stamp,
+};
+
+static const ParamSpec backlash_params[] = {
+    { "b", PK_EXPR, NULL, PS_SCALAR, 0, NAN, "m", "total backlash (0: a rigid joint)", NULL },
+    { "x0", PK_EXPR, "0", PS_SCALAR, NAN, NAN, "m", "initial displacement of B relative to A", NULL },
+};
+
+static const BlockType backlash = {
+    .name = "TranslationalBacklash", .family = "translational",
+    .help = "free play of total width b; flanges lock at +-b/2 (inelastic) until the force would pull; "
+            "output state -1/0/+1",
+    .out = state_out, .n_out = 1, .phys = ab, .n_phys = 2,
+    .params = backlash_params, .n_params = COUNT(backlash_params),
+    .flags = BT_PHYSICAL | BT_PROBE_STATIC,
+    .ports = mech_backlash_ports, .setup = stop_setup, .init = mech_backlash_init,
+    .output = mech_mode_output, .derivs = mech_stop_derivs, .zc = mech_backlash_zc,
+    .event = mech_backlash_event, .stamp = mech_stop_stamp,
+};
+
+static const ParamSpec hardstop_params[] = {
+    { "x_max", PK_EXPR, "inf", PS_SCALAR, NAN, NAN, "m", "upper limit (inf: none)", NULL },
+    { "x_min", PK_EXPR, "-inf", PS_SCALAR, NAN, NAN, "m", "lower limit (-inf: none)", NULL },
+    { "x0", PK_EXPR, "0", PS_SCALAR, NAN, NAN, "m", "initial displacement of B relative to A", NULL },
+};
+
+static const BlockType hard_stop = {
+    .name = "TranslationalHardStop", .family = "translational",
+    .help = "displacement of B relative to A limited to [x_min, x_max]; output state -1/0/+1",
+    .out = state_out, .n_out = 1, .phys = ab, .n_phys = 2,
+    .params = hardstop_params, .n_params = COUNT(hardstop_params),
+    .flags = BT_PHYSICAL | BT_PROBE_STATIC,
+    .ports = mech_hardstop_ports, .setup = stop_setup, .init = mech_hardstop_init,
+    .output = mech_mode_output, .derivs = mech_stop_derivs, .zc = mech_hardstop_zc,
+    .event = mech_hardstop_event, .stamp = mech_stop_stamp,
+};
+
+static const BlockType reference = {
+    .name = "TranslationalReference", .family = "translational",
+    .help = "the translational reference frame (position and speed 0)",
+    .phys = ref_port, .n_phys = 1, .flags = BT_REFERENCE,
+};
+
+static const ParamSpec rack_params[] = {
+    { "R", PK_EXPR, NULL, PS_SCALAR, NAN, NAN, "m", "pinion radius (negative: reversed motion)", NULL },
+};
+
+static const BlockType rack_and_pinion = {
+    .name = "RackAndPinion", .family = "translational",
+    .help = "ideal rack and pinion: v = R w, tau = R F (ports rot, trans)",
+    .phys = rack_port, .n_phys = 2, .params = rack_params, .n_params = COUNT(rack_params),
+    .flags = BT_PHYSICAL, .ports = rack_ports, .stamp = rack_stamp,
+};
+
+const BlockType *const translational_blocks[] = {
+    &mass, &force_source, &constant_force, &speed_source, &spring, &damper, &friction,
+    &backlash, &hard_stop, &reference, &rack_and_pinion, NULL,
+};

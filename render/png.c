@@ -1,0 +1,113 @@
+/* png.c: the picture as an 8-bit RGB PNG, written to a temporary file in the
+ * destination's folder and renamed over it, so an interrupted write never
+ * leaves a damaged picture.  No time chunk: equal pictures give equal files.
+ * SPDX-License-Identifier: MIT */
+#include <errno.h>
+#include <fcntl.h>
+#include <png.h>
+#include <setjmp.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "rnd_int.h"
+
+typedef struct PngErr { char *err; size_t n; const char *path; } PngErr;
+
+static void on_error(png_structp png, png_const_charp msg)
+{
+    PngErr *e = png_get_error_ptr(png);
+    snprintf(e->err, e->n, "%s: libpng: %s", e->path, msg);
+    png_longjmp(png, 1);
+}
+
+static void on_warning(png_structp png, png_const_charp msg)
+{
+    (void)png;
+    (void)msg;
+}
+
+/* Everything that can longjmp is here; the caller owns fp. */
+static int encode(FILE *fp, const RImg *im, PngErr *pe)
+{
+    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, pe, on_error, on_warning);
+    if (!png) {
+        snprintf(pe->err, pe->n, "%s: out of memory", pe->path);
+        return -1;
+    }
+    png_infop info = png_create_info_struct(png);
+    if (!info || setjmp(png_jmpbuf(png))) {
+        if (!info)
+            snprintf(pe->err, pe->n, "%s: out of memory", pe->path);
+        png_destroy_write_struct(&png, info ? &info : NULL);
+        return -1;
+    }
+    png_init_io(png, fp);
+    /* plots are mostly flat colour: the SUB filter and a fast zlib level
+     * keep files small at a fraction of the default effort */
+    png_set_compression_level(png, 3);
+    png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_SUB);
+    png_set_IHDR(png, info, (png_uint_32)im->w, (png_uint_32)im->h, 8, PNG_COLOR_TYPE_RGB,
+                 PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_BASE, PNG_FILTER_TYPE_BASE);
+    png_write_info(png, info);
+    for (int r = 0; r < im->h; r++)
+        png_write_row(png, im->px + (size_t)r * (size_t)im->w * 3);
+    png_write_end(png, NULL);
+    png_destroy_write_struct(&png, &info);
+    return 0;
+}
+
+int rnd_png_write(const char *path, const RImg *im, char *err, size_t errlen)
+{
+    size_t n = strlen(path) + 64;
+    char *tmp = malloc(n);
+    if (!tmp) {
+        snprintf(err, errlen, "%s: out of memory", path);
+        return -1;
+    }
+    const char *slash = strrchr(path, '/');
+    int dl = slash ? (int)(slash - path) + 1 : 0;
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    int fd = -1;
+    for (int k = 0; k < 100 && fd < 0; k++) {
+        snprintf(tmp, n, "%.*s.%s.tmp%ld.%ld.%d", dl, path, path + dl, (long)getpid(),
+                 (long)ts.tv_nsec, k);
+        fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+        if (fd < 0 && errno != EEXIST)
+            break;
+    }
+    if (fd < 0) {
+        snprintf(err, errlen, "%s: cannot create a temporary file: %s", path, strerror(errno));
+        free(tmp);
+        return -1;
+    }
+    FILE *fp = fdopen(fd, "wb");
+    if (!fp) {
+        snprintf(err, errlen, "%s: %s", path, strerror(errno));
+        close(fd);
+        unlink(tmp);
+        free(tmp);
+        return -1;
+    }
+    PngErr pe = { err, errlen, path };
+    int rc = encode(fp, im, &pe);
+    if (rc == 0 && (fflush(fp) != 0 || fsync(fileno(fp)) != 0)) {
+        snprintf(err, errlen, "%s: cannot write: %s", path, strerror(errno));
+        rc = -1;
+    }
+    if (fclose(fp) != 0 && rc == 0) {
+        snprintf(err, errlen, "%s: cannot write: %s", path, strerror(errno));
+        rc = -1;
+    }
+    if (rc == 0 && rename(tmp, path) != 0) {
+        snprintf(err, errlen, "%s: cannot replace: %s", path, strerror(errno));
+        rc = -1;
+    }
+    if (rc != 0)
+        unlink(tmp);
+    free(tmp);
+    return rc;
+}

@@ -1,0 +1,52 @@
+/* holds.h: held sets -- the traces of an earlier run kept under a label in an
+ * output folder, drawn beside later runs.  One text file per label,
+ * DIR/holds/<label>.hold, holding every scope of that run (format in
+ * holds.c).  Held traces are matched to the current run by scope path, then
+ * by plot label, then by column heading.
+ * SPDX-License-Identifier: MIT */
+#ifndef FLANGE_HOLDS_H
+#define FLANGE_HOLDS_H
+
+#include <stddef.h>
+
+#include "diag.h"
+#include "trace.h"
+
+typedef struct HeldSet {
+    char     *label;
+    char     *file;          /* DIR/holds/<encoded label>.hold               */
+    char     *created;       /* "2025-05-01T10:00:00Z" (UTC)                  */
+    int       n_scope;
+    ScopeRec *scope;         /* with data; when listed only: path and n       */
+} HeldSet;
+
+/* A usable label: 1..80 bytes, no control characters, no '/'.  0 or -1 with
+ * err. */
+int  holds_check_label(const char *label, char *err, size_t errlen);
+/* Keep scopes s[0..n) in DIR/holds/ under label, replacing a set of the same
+ * label, atomically.  0 or -1 with err. */
+int  holds_save(const char *dir, const char *label, const ScopeRec *s, int n,
+                char *err, size_t errlen);
+/* The held sets of dir, in natural order of their labels ("Run 2" before
+ * "Run 10"), without the one labelled `skip` (may be NULL).  With data = 0
+ * only labels, creation times, scope paths and sample counts are read.  A
+ * damaged file is reported to d as a warning and left out.  0, or -1 when dir
+ * cannot be read (reported). */
+int  holds_load(const char *dir, int data, const char *skip, HeldSet **sets, int *n,
+                DiagList *d);
+void holds_free(HeldSet *sets, int n);
+/* Remove one held set; -1 with err when there is none of that label. */
+int  holds_drop(const char *dir, const char *label, char *err, size_t errlen);
+/* Remove every held set; *count (may be NULL) gets how many.  0 or -1. */
+int  holds_clear(const char *dir, int *count, char *err, size_t errlen);
+
+/* The held scope of the given path, or NULL. */
+const ScopeRec *holds_scope(const HeldSet *h, const char *path);
+/* Index of the plot labelled `label` in s, or -1. */
+int  holds_plot(const ScopeRec *s, const char *label);
+/* Warn (to d) about every held scope or plot that the current scopes no
+ * longer have: those traces are not drawn.  Returns the number of warnings. */
+int  holds_report_stale(const HeldSet *sets, int n, const ScopeRec *cur, int n_cur,
+                        DiagList *d);
+
+#endif

@@ -1,0 +1,724 @@
+/* measure.c: numbers from one recorded trace (measure.h) and the
+ * `flange measure` command.  Spectra use FFTW on a time-uniform resampling;
+ * small least-squares systems use LAPACK.
+ * SPDX-License-Identifier: MIT */
+#include "measure.h"
+
+#include <errno.h>
+#include <fftw3.h>
+#include <lapacke.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "diag.h"
+#include "output.h"
+#include "trace.h"
+
+/*---- Values ----*/
+
+/* Index of the last sample with t <= T, or -1 when T < t[0]. */
+static long last_at_or_before(const double *t, size_t n, double T)
+{
+    size_t lo = 0, hi = n;           /* first index with t > T lies in [lo, hi] */
+    while (lo < hi) {
+        size_t mid = lo + (hi - lo) / 2;
+        if (t[mid] <= T)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    return (long)lo - 1;
+}
+
+static double interp(const double *t, const double *y, size_t n, long i, double T)
+{
+    if ((size_t)i + 1 >= n || t[i + 1] == t[i] || T == t[i])
+        return y[i];
+    double u = (T - t[i]) / (t[i + 1] - t[i]);
+    return y[i] + u * (y[i + 1] - y[i]);
+}
+
+double meas_at(const double *t, const double *y, size_t n, double T)
+{
+    if (n == 0 || isnan(T))
+        return NAN;
+    long i = last_at_or_before(t, n, T);
+    if (i < 0 || (i == (long)n - 1 && T > t[n - 1]))
+        return NAN;
+    return interp(t, y, n, i, T);
+}
+
+int meas_window(const double *t, const double *y, size_t n, double t0, double t1,
+                double **wt, double **wy, size_t *wn)
+{
+    *wt = *wy = NULL;
+    *wn = 0;
+    if (n == 0)
+        return -1;
+    double lo = isnan(t0) || t0 < t[0] ? t[0] : t0;
+    double hi = isnan(t1) || t1 > t[n - 1] ? t[n - 1] : t1;
+    if (lo > hi)
+        return -1;
+    long i0 = last_at_or_before(t, n, lo);
+    long i1 = last_at_or_before(t, n, hi);
+    size_t cap = (size_t)(i1 - i0) + 3;
+    double *a = malloc(cap * sizeof *a), *b = malloc(cap * sizeof *b);
+    if (!a || !b) {
+        free(a);
+        free(b);
+        return -1;
+    }
+    size_t m = 0;
+    a[m] = lo;
+    b[m++] = interp(t, y, n, i0, lo);
+    for (long i = i0 + 1; i <= i1; i++) {
+        a[m] = t[i];
+        b[m++] = y[i];
+    }
+    if (a[m - 1] < hi) {
+        a[m] = hi;
+        b[m++] = interp(t, y, n, i1, hi);
+    }
+    *wt = a;
+    *wy = b;
+    *wn = m;
+    return 0;
+}
+
+static double extreme(const double *t, const double *y, size_t n, double *targ, int sign)
+{
+    double best = NAN, when = NAN;
+    for (size_t i = 0; i < n; i++) {
+        if (isnan(y[i]))
+            continue;
+        if (isnan(best) || sign * y[i] > sign * best) {
+            best = y[i];
+            when = t[i];
+        }
+    }
+    if (targ)
+        *targ = when;
+    return best;
+}
+
+double meas_max(const double *t, const double *y, size_t n, double *targ)
+{
+    return extreme(t, y, n, targ, 1);
+}
+
+double meas_min(const double *t, const double *y, size_t n, double *targ)
+{
+    return extreme(t, y, n, targ, -1);
+}
+
+double meas_mean(const double *t, const double *y, size_t n)
+{
+    if (n == 0)
+        return NAN;
+    double T = t[n - 1] - t[0];
+    if (!(T > 0))
+        return y[n - 1];
+    double s = 0;
+    for (size_t i = 1; i < n; i++)
+        s += 0.5 * (t[i] - t[i - 1]) * (y[i] + y[i - 1]);
+    return s / T;
+}
+
+double meas_rms(const double *t, const double *y, size_t n)
+{
+    if (n == 0)
+        return NAN;
+    double T = t[n - 1] - t[0];
+    if (!(T > 0))
+        return fabs(y[n - 1]);
+    /* exact integral of the square of the linear interpolant */
+    double s = 0;
+    for (size_t i = 1; i < n; i++) {
+        double a = y[i - 1], b = y[i];
+        s += (t[i] - t[i - 1]) * (a * a + a * b + b * b) / 3;
+    }
+    return sqrt(s / T);
+}
+
+/* Continuous least-squares line a + b (t - tm) of the linear interpolant. */
+static void ls_line(const double *t, const double *y, size_t n, double *a, double *b, double *tm)
+{
+    double T = t[n - 1] - t[0];
+    *tm = 0.5 * (t[0] + t[n - 1]);
+    *a = meas_mean(t, y, n);
+    *b = 0;
+    if (!(T > 0))
+        return;
+    double s = 0;
+    for (size_t i = 1; i < n; i++) {
+        double h = t[i] - t[i - 1], ua = t[i - 1] - *tm, ub = t[i] - *tm;
+        s += h / 6 * (2 * y[i - 1] * ua + y[i - 1] * ub + y[i] * ua + 2 * y[i] * ub);
+    }
+    *b = s / (T * T * T / 12);
+}
+
+/* Time of the vertex of the parabola through samples i-1, i, i+1. */
+static double vertex_time(const double *t, const double *r, size_t i)
+{
+    double x0 = t[i - 1] - t[i], x2 = t[i + 1] - t[i];
+    if (!(x0 < 0 && x2 > 0))
+        return t[i];
+    double y0 = r[i - 1] - r[i], y2 = r[i + 1] - r[i];
+    /* y = A x^2 + B x through (x0,y0), (0,0), (x2,y2) */
+    double A = (y2 / x2 - y0 / x0) / (x2 - x0);
+    double B = y0 / x0 - A * x0;
+    if (!(A < 0))
+        return t[i];
+    double v = -B / (2 * A);
+    if (v < x0)
+        v = x0;
+    if (v > x2)
+        v = x2;
+    return t[i] + v;
+}
+
+double meas_period(const double *t, const double *y, size_t n)
+{
+    if (n < 3)
+        return NAN;
+    double a, b, tm;
+    ls_line(t, y, n, &a, &b, &tm);
+    double *r = malloc(n * sizeof *r);
+    if (!r)
+        return NAN;
+    double lo = INFINITY, hi = -INFINITY;
+    for (size_t i = 0; i < n; i++) {
+        r[i] = y[i] - (a + b * (t[i] - tm));
+        if (r[i] < lo)
+            lo = r[i];
+        if (r[i] > hi)
+            hi = r[i];
+    }
+    double delta = 0.02 * (hi - lo);
+    double first = NAN, last = NAN;
+    long count = 0;
+    if (delta > 0 && isfinite(delta)) {
+        int want_max = 1;
+        double mx = r[0], mn = r[0];
+        size_t mxi = 0;
+        for (size_t i = 1; i < n; i++) {
+            double v = r[i];
+            if (want_max) {
+                if (v > mx) {
+                    mx = v;
+                    mxi = i;
+                } else if (v < mx - delta) {
+                    /* a maximum at the window's first sample is not local */
+                    if (mxi > 0) {
+                        double tp = vertex_time(t, r, mxi);
+                        if (count++ == 0)
+                            first = tp;
+                        last = tp;
+                    }
+                    want_max = 0;
+                    mn = v;
+                }
+            } else if (v < mn) {
+                mn = v;
+            } else if (v > mn + delta) {
+                want_max = 1;
+                mx = v;
+                mxi = i;
+            }
+        }
+    }
+    free(r);
+    return count >= 2 ? (last - first) / (double)(count - 1) : NAN;
+}
+
+double meas_cross(const double *t, const double *y, size_t n, double level)
+{
+    long prev = -1;
+    int side = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (isnan(y[i]))
+            continue;
+        double d = y[i] - level;
+        if (side == 0) {
+            if (d != 0) {
+                side = d > 0 ? 1 : -1;
+                prev = (long)i;
+            }
+            continue;
+        }
+        if (d == 0)
+            return t[i];
+        if ((d > 0 ? 1 : -1) != side) {
+            double ta = t[prev], ya = y[prev];
+            if (t[i] == ta)
+                return ta;
+            return ta + (level - ya) * (t[i] - ta) / (y[i] - ya);
+        }
+        prev = (long)i;
+    }
+    return NAN;
+}
+
+/*---- Spectra ----*/
+
+/* Smallest 2^a 3^b 5^c >= n: sizes FFTW transforms fastest. */
+static size_t nice_size(size_t n)
+{
+    for (size_t m = n;; m++) {
+        size_t r = m;
+        while (r % 2 == 0)
+            r /= 2;
+        while (r % 3 == 0)
+            r /= 3;
+        while (r % 5 == 0)
+            r /= 5;
+        if (r == 1)
+            return m;
+    }
+}
+
+/* Solve the SPD system G c = r (m x m, G overwritten).  0 or -1. */
+static int solve_spd(double *G, double *r, int m)
+{
+    return LAPACKE_dposv(LAPACK_ROW_MAJOR, 'U', m, 1, G, m, r, 1) == 0 ? 0 : -1;
+}
+
+/* Least-squares amplitudes of sinusoids at the k frequencies f (plus a
+ * constant) on uniform samples x[j] at times j*dt. */
+static int fit_amplitudes(const double *x, size_t N, double dt, const double *f, int k, double *amp)
+{
+    int m = 2 * k + 1;
+    double *G = calloc((size_t)m * (size_t)m, sizeof *G);
+    double *r = calloc((size_t)m, sizeof *r);
+    double *phi = malloc((size_t)m * sizeof *phi);
+    double *c = malloc((size_t)k * sizeof *c), *s = malloc((size_t)k * sizeof *s);
+    double *cd = malloc((size_t)k * sizeof *cd), *sd = malloc((size_t)k * sizeof *sd);
+    int rc = -1;
+    if (!G || !r || !phi || !c || !s || !cd || !sd)
+        goto done;
+    for (int q = 0; q < k; q++) {
+        cd[q] = cos(2 * M_PI * f[q] * dt);
+        sd[q] = sin(2 * M_PI * f[q] * dt);
+    }
+    for (size_t j = 0; j < N; j++) {
+        /* cos/sin by rotation, re-anchored every 1024 samples */
+        for (int q = 0; q < k; q++) {
+            if (j % 1024 == 0) {
+                c[q] = cos(2 * M_PI * f[q] * dt * (double)j);
+                s[q] = sin(2 * M_PI * f[q] * dt * (double)j);
+            } else {
+                double c2 = c[q] * cd[q] - s[q] * sd[q];
+                s[q] = s[q] * cd[q] + c[q] * sd[q];
+                c[q] = c2;
+            }
+        }
+        phi[0] = 1;
+        for (int q = 0; q < k; q++) {
+            phi[1 + 2 * q] = c[q];
+            phi[2 + 2 * q] = s[q];
+        }
+        for (int a = 0; a < m; a++) {
+            r[a] += phi[a] * x[j];
+            for (int b = a; b < m; b++)
+                G[a * m + b] += phi[a] * phi[b];
+        }
+    }
+    if (solve_spd(G, r, m) != 0)
+        goto done;
+    for (int q = 0; q < k; q++)
+        amp[q] = hypot(r[1 + 2 * q], r[2 + 2 * q]);
+    rc = 0;
+done:
+    free(G);
+    free(r);
+    free(phi);
+    free(c);
+    free(s);
+    free(cd);
+    free(sd);
+    return rc;
+}
+
+typedef struct Peak { double mag; size_t bin; } Peak;
+
+static int by_mag_desc(const void *a, const void *b)
+{
+    double x = ((const Peak *)a)->mag, y = ((const Peak *)b)->mag;
+    return x < y ? 1 : x > y ? -1 : 0;
+}
+
+int meas_fft(const double *t, const double *y, size_t n, int k, double *freq, double *amp)
+{
+    if (n < 4 || k < 1 || !(t[n - 1] > t[0]))
+        return 0;
+    double T = t[n - 1] - t[0];
+    size_t N = n < 1024 ? 1024 : n;
+    if (N > (1u << 22))
+        N = 1u << 22;
+    N = nice_size(N);
+    double dt = T / (double)N;
+    double *x = fftw_malloc(N * sizeof *x);
+    fftw_complex *X = fftw_malloc((N / 2 + 1) * sizeof *X);
+    double *raw = malloc(N * sizeof *raw);
+    Peak *pk = NULL;
+    int found = -1;
+    if (!x || !X || !raw)
+        goto done;
+    /* uniform resampling, value after a jump, by one sweep */
+    size_t i = 0;
+    for (size_t j = 0; j < N; j++) {
+        double tj = t[0] + (double)j * dt;
+        while (i + 1 < n && t[i + 1] <= tj)
+            i++;
+        raw[j] = interp(t, y, n, (long)i, tj);
+        if (!isfinite(raw[j])) {
+            found = 0;                     /* no spectrum of a trace with gaps */
+            goto done;
+        }
+    }
+    /* remove the least-squares line so that a ramp does not leak into the
+     * low bins; then a periodic Hann window */
+    double sx = 0, sjx = 0, jm = 0.5 * (double)(N - 1);
+    for (size_t j = 0; j < N; j++) {
+        sx += raw[j];
+        sjx += ((double)j - jm) * raw[j];
+    }
+    double a0 = sx / (double)N;
+    double b0 = sjx / ((double)N * ((double)N * (double)N - 1) / 12);
+    for (size_t j = 0; j < N; j++) {
+        raw[j] -= a0 + b0 * ((double)j - jm);
+        x[j] = raw[j] * (0.5 - 0.5 * cos(2 * M_PI * (double)j / (double)N));
+    }
+    fftw_plan plan = fftw_plan_dft_r2c_1d((int)N, x, X, FFTW_ESTIMATE);
+    if (!plan)
+        goto done;
+    fftw_execute(plan);
+    fftw_destroy_plan(plan);
+    size_t nb = N / 2 + 1;
+    double *mag = x;                       /* reuse: x is no longer needed */
+    for (size_t m = 0; m < nb; m++)
+        mag[m] = hypot(X[m][0], X[m][1]);
+    size_t np = 0;
+    pk = malloc(nb * sizeof *pk);
+    if (!pk)
+        goto done;
+    for (size_t m = 2; m + 1 < nb; m++)
+        if (mag[m] > mag[m - 1] && mag[m] >= mag[m + 1] && mag[m] > 0)
+            pk[np++] = (Peak){ mag[m], m };
+    qsort(pk, np, sizeof *pk, by_mag_desc);
+    int kk = np < (size_t)k ? (int)np : k;
+    for (int q = 0; q < kk; q++) {
+        size_t m = pk[q].bin;
+        /* exact offset of a pure tone between bins for the Hann window:
+         * |X[m±1]| / |X[m]| = (1 + d) / (2 - d) */
+        double left = mag[m - 1], right = mag[m + 1], d;
+        if (right >= left) {
+            double al = right / mag[m];
+            d = (2 * al - 1) / (al + 1);
+        } else {
+            double al = left / mag[m];
+            d = -(2 * al - 1) / (al + 1);
+        }
+        if (d < -0.5)
+            d = -0.5;
+        if (d > 0.5)
+            d = 0.5;
+        freq[q] = ((double)m + d) / T;
+    }
+    if (kk > 0 && fit_amplitudes(raw, N, dt, freq, kk, amp) != 0)
+        goto done;
+    /* largest first after the fit; drop numerical dust */
+    for (int a = 1; a < kk; a++)
+        for (int b = a; b > 0 && amp[b] > amp[b - 1]; b--) {
+            double tf = freq[b], ta = amp[b];
+            freq[b] = freq[b - 1];
+            amp[b] = amp[b - 1];
+            freq[b - 1] = tf;
+            amp[b - 1] = ta;
+        }
+    while (kk > 1 && !(amp[kk - 1] > 1e-9 * amp[0]))
+        kk--;
+    found = kk;
+done:
+    fftw_free(x);
+    fftw_free(X);
+    free(raw);
+    free(pk);
+    return found;
+}
+
+double meas_freq(const double *t, const double *y, size_t n)
+{
+    double f, a;
+    return meas_fft(t, y, n, 1, &f, &a) == 1 ? f : NAN;
+}
+
+double meas_amp(const double *t, const double *y, size_t n, double f)
+{
+    if (n < 2 || !(f > 0) || !isfinite(f))
+        return NAN;
+    double T = t[n - 1] - t[0];
+    double periods = floor(T * f * (1 + 1e-12));
+    if (periods < 1)
+        return NAN;
+    double *wt, *wy;
+    size_t wn;
+    if (meas_window(t, y, n, t[n - 1] - periods / f, NAN, &wt, &wy, &wn) != 0)
+        return NAN;
+    /* normal equations of c + a cos + b sin, trapezoid-weighted */
+    double G[9] = { 0 }, r[3] = { 0 }, w = 2 * M_PI * f, ta = wt[0];
+    for (size_t i = 0; i < wn; i++) {
+        double h = (i > 0 ? wt[i] - wt[i - 1] : 0) + (i + 1 < wn ? wt[i + 1] - wt[i] : 0);
+        double p[3] = { 1, cos(w * (wt[i] - ta)), sin(w * (wt[i] - ta)) };
+        for (int a = 0; a < 3; a++) {
+            r[a] += 0.5 * h * p[a] * wy[i];
+            for (int b = 0; b < 3; b++)
+                G[3 * a + b] += 0.5 * h * p[a] * p[b];
+        }
+    }
+    free(wt);
+    free(wy);
+    if (solve_spd(G, r, 3) != 0)
+        return NAN;
+    return hypot(r[1], r[2]);
+}
+
+/*---- flange measure ----*/
+
+static const char usage_text[] =
+    "usage: flange measure CSV TRACE OPTION [--from T0] [--to T1]\n"
+    "  TRACE is a column heading of CSV; OPTION is one of\n"
+    "  --at T         value at time T (after a jump at T)\n"
+    "  --final        last value          --max, --min      extreme values\n"
+    "  --argmax       time of the maximum --argmin          time of the minimum\n"
+    "  --mean         time average        --rms             root mean square\n"
+    "  --ptp          peak to peak        --period          mean spacing of maxima\n"
+    "  --freq         main frequency      --fft [N]         N largest components (5)\n"
+    "  --amp F        amplitude at frequency F (whole periods)\n"
+    "  --cross LEVEL  first time the trace crosses LEVEL\n";
+
+static int usage(const char *fmt, const char *arg)
+{
+    fputs("flange measure: error: ", stderr);
+    fprintf(stderr, fmt, arg);
+    fputc('\n', stderr);
+    fputs(usage_text, stderr);
+    return 2;
+}
+
+static int parse_double(const char *s, double *v)
+{
+    char *e;
+    errno = 0;
+    *v = strtod(s, &e);
+    return (e != s && !*e && !isnan(*v)) ? 0 : -1;
+}
+
+static void print_num(double v)
+{
+    char buf[40];
+    trace_fmt_double(buf, sizeof buf, v);
+    puts(buf);
+}
+
+/* Column of `name`: a heading, or the label of a one-column plot. */
+static int find_column(const ScopeRec *s, const char *name)
+{
+    for (int k = 0; k < s->n_cols; k++)
+        if (strcmp(s->col[k], name) == 0)
+            return k;
+    for (int p = 0; p < s->n_plots; p++)
+        if (s->plot[p].width == 1 && strcmp(s->plot[p].label, name) == 0)
+            return s->plot[p].col0;
+    return -1;
+}
+
+int cmd_measure(int argc, char **argv)
+{
+    const char *pos[2] = { NULL, NULL };
+    const char *opt = NULL, *optarg_s = NULL;
+    double t0 = NAN, t1 = NAN;
+    int npos = 0, nfft = 5;
+    for (int i = 0; i < argc; i++) {
+        const char *a = argv[i];
+        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+            fputs(usage_text, stdout);
+            return 0;
+        }
+        if (strcmp(a, "--from") == 0 || strcmp(a, "--to") == 0) {
+            if (i + 1 >= argc)
+                return usage("%s needs a time", a);
+            double v;
+            if (parse_double(argv[i + 1], &v) != 0)
+                return usage("not a time: '%s'", argv[i + 1]);
+            *(a[2] == 'f' ? &t0 : &t1) = v;
+            i++;
+            continue;
+        }
+        static const char *const plain[] = { "--final", "--max", "--min", "--argmax",
+                                             "--argmin", "--mean", "--rms", "--ptp",
+                                             "--period", "--freq", "--fft" };
+        static const char *const valued[] = { "--at", "--amp", "--cross" };
+        int is_plain = 0, is_valued = 0;
+        for (size_t k = 0; k < sizeof plain / sizeof *plain; k++)
+            is_plain |= strcmp(a, plain[k]) == 0;
+        for (size_t k = 0; k < sizeof valued / sizeof *valued; k++)
+            is_valued |= strcmp(a, valued[k]) == 0;
+        if (is_plain || is_valued) {
+            if (opt)
+                return usage("one measurement at a time (got %s as well)", a);
+            opt = a;
+            if (is_valued) {
+                if (i + 1 >= argc)
+                    return usage("%s needs a number", a);
+                optarg_s = argv[++i];
+            } else if (strcmp(a, "--fft") == 0 && i + 1 < argc) {
+                char *e;
+                long v = strtol(argv[i + 1], &e, 10);
+                if (e != argv[i + 1] && !*e) {
+                    if (v < 1 || v > 1000)
+                        return usage("--fft N: N must be 1 to 1000, got '%s'", argv[i + 1]);
+                    nfft = (int)v;
+                    i++;
+                }
+            }
+            continue;
+        }
+        if (a[0] == '-' && a[1] == '-')
+            return usage("unknown option '%s'", a);
+        if (npos == 2)
+            return usage("unexpected argument '%s'", a);
+        pos[npos++] = a;
+    }
+    if (npos < 2)
+        return usage("%s", npos == 0 ? "missing CSV and TRACE" : "missing TRACE");
+    if (!opt)
+        return usage("%s", "missing OPTION");
+    double arg = NAN;
+    if (optarg_s && parse_double(optarg_s, &arg) != 0)
+        return usage("not a number: '%s'", optarg_s);
+    if (!isnan(t0) && !isnan(t1) && t0 > t1)
+        return usage("%s", "--from is after --to");
+    if (strcmp(opt, "--amp") == 0 && !(arg > 0))
+        return usage("--amp F: F must be a positive frequency, got '%s'", optarg_s);
+
+    DiagList d = { 0 };
+    const char *file = pos[0], *name = pos[1];
+    ScopeRec s;
+    char err[512];
+    if (trace_read_csv(file, &s, err, sizeof err) != 0) {
+        out_report(&d, 0, err);
+        return 1;
+    }
+    int col = find_column(&s, name);
+    if (col < 0) {
+        diag_err(&d, file, 0, 0, "no trace '%s'", name);
+        const char *near = diag_nearest(name, (const char *const *)s.col, s.n_cols);
+        if (near)
+            diag_hint(&d, "did you mean '%s'?", near);
+        FILE *f = stderr;
+        fputs("  available:", f);
+        for (int k = 0; k < s.n_cols; k++)
+            fprintf(f, "%s '%s'", k ? "," : "", s.col[k]);
+        fputs(s.n_cols ? "\n" : " none (the file has only a time column)\n", f);
+        trace_free(&s);
+        return 2;
+    }
+    double *y = calloc(s.n ? s.n : 1, sizeof *y);
+    if (!y) {
+        trace_free(&s);
+        diag_err(&d, file, 0, 0, "out of memory");
+        return 1;
+    }
+    for (size_t i = 0; i < s.n; i++)
+        y[i] = s.y[i * (size_t)s.n_cols + (size_t)col];
+    double *wt = NULL, *wy = NULL;
+    size_t wn = 0;
+    int rc = 1;
+    if (meas_window(s.t, y, s.n, t0, t1, &wt, &wy, &wn) != 0) {
+        if (s.n == 0)
+            diag_err(&d, file, 0, 0, "trace '%s' has no samples", name);
+        else
+            diag_err(&d, file, 0, 0, "no samples of '%s' in the window [%g, %g]; the trace "
+                     "spans [%g, %g]", name, isnan(t0) ? s.t[0] : t0,
+                     isnan(t1) ? s.t[s.n - 1] : t1, s.t[0], s.t[s.n - 1]);
+        goto done;
+    }
+    double v = NAN;
+    const char *why = NULL;
+    if (strcmp(opt, "--at") == 0) {
+        v = meas_at(wt, wy, wn, arg);
+        if (isnan(v)) {
+            diag_err(&d, file, 0, 0, "trace '%s': time %g is outside %s [%g, %g]", name, arg,
+                     isnan(t0) && isnan(t1) ? "the trace's span" : "the window", wt[0],
+                     wt[wn - 1]);
+            goto done;
+        }
+    } else if (strcmp(opt, "--final") == 0) {
+        v = wy[wn - 1];
+    } else if (strcmp(opt, "--max") == 0 || strcmp(opt, "--argmax") == 0) {
+        double when;
+        v = meas_max(wt, wy, wn, &when);
+        if (opt[2] == 'a')
+            v = when;
+        why = "has no numbers";
+    } else if (strcmp(opt, "--min") == 0 || strcmp(opt, "--argmin") == 0) {
+        double when;
+        v = meas_min(wt, wy, wn, &when);
+        if (opt[2] == 'a')
+            v = when;
+        why = "has no numbers";
+    } else if (strcmp(opt, "--mean") == 0) {
+        v = meas_mean(wt, wy, wn);
+    } else if (strcmp(opt, "--rms") == 0) {
+        v = meas_rms(wt, wy, wn);
+    } else if (strcmp(opt, "--ptp") == 0) {
+        v = meas_max(wt, wy, wn, NULL) - meas_min(wt, wy, wn, NULL);
+        why = "has no numbers";
+    } else if (strcmp(opt, "--period") == 0) {
+        v = meas_period(wt, wy, wn);
+        why = "has fewer than two maxima in the window";
+    } else if (strcmp(opt, "--freq") == 0) {
+        v = meas_freq(wt, wy, wn);
+        why = "has no oscillation in the window";
+    } else if (strcmp(opt, "--amp") == 0) {
+        v = meas_amp(wt, wy, wn, arg);
+        why = "is shorter than one period of that frequency in the window";
+    } else if (strcmp(opt, "--cross") == 0) {
+        v = meas_cross(wt, wy, wn, arg);
+        why = "does not cross that level in the window";
+    } else {                                    /* --fft */
+        double *f = malloc((size_t)nfft * sizeof *f), *a = malloc((size_t)nfft * sizeof *a);
+        int got = f && a ? meas_fft(wt, wy, wn, nfft, f, a) : -1;
+        if (got <= 0) {
+            diag_err(&d, file, 0, 0, "--fft: trace '%s' %s", name,
+                     got < 0 ? "out of memory" : "has no oscillation in the window");
+        } else {
+            printf("%-24s %s\n", "# frequency [Hz]", "amplitude");
+            for (int q = 0; q < got; q++) {
+                char b1[40], b2[40];
+                snprintf(b1, sizeof b1, "%.10g", f[q]);
+                snprintf(b2, sizeof b2, "%.10g", a[q]);
+                printf("%-24s %s\n", b1, b2);
+            }
+            rc = 0;
+        }
+        free(f);
+        free(a);
+        goto done;
+    }
+    if (isnan(v) && why) {
+        diag_err(&d, file, 0, 0, "%s: trace '%s' %s", opt, name, why);
+        goto done;
+    }
+    print_num(v);
+    rc = 0;
+done:
+    free(wt);
+    free(wy);
+    free(y);
+    trace_free(&s);
+    return rc;
+}

@@ -1,0 +1,708 @@
+/* trace.c: scope records in memory and as CSV files; atomic file writes.
+ * The CSV is `time,<heading>...` with RFC 4180 quoting of headings and
+ * numbers in shortest round-trip form, so write -> read is bit-exact.
+ * Messages put in `err` start with the file they are about: "FILE: ..." or
+ * "FILE:LINE:COL: ..." (out_report in output.c turns them into diagnostics).
+ * SPDX-License-Identifier: MIT */
+#include "trace.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+static void seterr(char *err, size_t n, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+static void seterr(char *err, size_t n, const char *fmt, ...)
+{
+    if (!err || !n)
+        return;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(err, n, fmt, ap);
+    va_end(ap);
+}
+
+/*---- Samples ----*/
+
+int trace_append(ScopeRec *s, double t, const double *row)
+{
+    if (s->n == s->cap) {
+        size_t cap = s->cap ? 2 * s->cap : 1024;
+        size_t nc = s->n_cols > 0 ? (size_t)s->n_cols : 0;
+        if (cap > SIZE_MAX / sizeof(double) / (nc ? nc : 1))
+            return -1;
+        double *t2 = realloc(s->t, cap * sizeof *t2);
+        if (!t2)
+            return -1;
+        s->t = t2;
+        if (nc) {
+            double *y2 = realloc(s->y, cap * nc * sizeof *y2);
+            if (!y2)
+                return -1;
+            s->y = y2;
+        }
+        s->cap = cap;
+    }
+    s->t[s->n] = t;
+    if (s->n_cols > 0)
+        memcpy(s->y + s->n * (size_t)s->n_cols, row, (size_t)s->n_cols * sizeof *row);
+    s->n++;
+    return 0;
+}
+
+void trace_free(ScopeRec *s)
+{
+    if (!s)
+        return;
+    free(s->path);
+    free(s->stem);
+    free(s->model);
+    for (int k = 0; k < s->n_plots; k++)
+        free(s->plot[k].label);
+    free(s->plot);
+    for (int k = 0; k < s->n_cols; k++)
+        free(s->col[k]);
+    free(s->col);
+    free(s->t);
+    free(s->y);
+    memset(s, 0, sizeof *s);
+}
+
+const char *trace_plot_of(const char *heading, char *buf, size_t n)
+{
+    size_t len = strlen(heading);
+    const char *colon = strrchr(heading, ':');
+    if (colon && colon > heading) {
+        len = (size_t)(colon - heading);
+    } else if (len >= 3 && heading[len - 1] == ']') {
+        /* "label[12]": strip a trailing index of digits only, so that a unit
+         * like "Speed [rad/s]" stays part of the label */
+        size_t k = len - 1;
+        while (k > 0 && heading[k - 1] >= '0' && heading[k - 1] <= '9')
+            k--;
+        if (k > 1 && k < len - 1 && heading[k - 1] == '[')
+            len = k - 1;
+    }
+    if (n == 0)
+        return buf;
+    if (len >= n)
+        len = n - 1;
+    memcpy(buf, heading, len);
+    buf[len] = 0;
+    return buf;
+}
+
+/*---- Numbers ----*/
+
+int trace_fmt_double(char *buf, size_t n, double v)
+{
+    if (isnan(v))
+        return snprintf(buf, n, "nan");
+    if (isinf(v))
+        return snprintf(buf, n, v > 0 ? "inf" : "-inf");
+    /* 17 significant digits always round-trip; most recorded values are
+     * results of arithmetic and need 16 or 17, "nice" ones (times, set
+     * points) far fewer. */
+    char tmp[40];
+    int len = 0;
+    for (int prec = 15; prec <= 17; prec++) {
+        len = snprintf(tmp, sizeof tmp, "%.*g", prec, v);
+        if (prec == 17 || strtod(tmp, NULL) == v)
+            break;
+    }
+    if (n) {
+        size_t c = (size_t)len < n ? (size_t)len : n - 1;
+        memcpy(buf, tmp, c);
+        buf[c] = 0;
+    }
+    return len;
+}
+
+/*---- Writing ----*/
+
+static int needs_quotes(const char *s)
+{
+    if (!*s || *s == ' ' || *s == '\t' || s[strlen(s) - 1] == ' ')
+        return 1;
+    return strpbrk(s, ",\"\r\n") != NULL;
+}
+
+static void put_field(FILE *f, const char *s)
+{
+    if (!needs_quotes(s)) {
+        fputs(s, f);
+        return;
+    }
+    fputc('"', f);
+    for (; *s; s++) {
+        if (*s == '"')
+            fputc('"', f);
+        fputc(*s, f);
+    }
+    fputc('"', f);
+}
+
+int trace_csv_fprint(const ScopeRec *s, FILE *f)
+{
+    fputs("time", f);
+    for (int k = 0; k < s->n_cols; k++) {
+        fputc(',', f);
+        put_field(f, s->col[k]);
+    }
+    fputc('\n', f);
+    size_t nc = s->n_cols > 0 ? (size_t)s->n_cols : 0;
+    size_t cap = 32 * (nc + 1) + 2;
+    char *row = malloc(cap);
+    if (!row)
+        return -1;
+    for (size_t i = 0; i < s->n; i++) {
+        size_t p = (size_t)trace_fmt_double(row, cap, s->t[i]);
+        for (size_t k = 0; k < nc; k++) {
+            row[p++] = ',';
+            p += (size_t)trace_fmt_double(row + p, cap - p, s->y[i * nc + k]);
+        }
+        row[p++] = '\n';
+        if (fwrite(row, 1, p, f) != p)
+            break;
+    }
+    free(row);
+    return ferror(f) ? -1 : 0;
+}
+
+/* mkdir -p; 0 or -1 with errno set. */
+static int make_dirs(const char *dir)
+{
+    if (!*dir)
+        return 0;
+    struct stat st;
+    if (stat(dir, &st) == 0)
+        return S_ISDIR(st.st_mode) ? 0 : (errno = ENOTDIR, -1);
+    char *p = strdup(dir);
+    if (!p)
+        return -1;
+    int rc = 0;
+    for (char *q = p + 1; ; q++) {
+        if (*q == '/' || *q == 0) {
+            char c = *q;
+            *q = 0;
+            if (mkdir(p, 0777) != 0 && errno != EEXIST) {
+                rc = -1;
+                break;
+            }
+            *q = c;
+            if (!c)
+                break;
+        }
+    }
+    free(p);
+    if (rc == 0 && (stat(dir, &st) != 0 || !S_ISDIR(st.st_mode)))
+        return errno = ENOTDIR, -1;
+    return rc;
+}
+
+/* An open temporary file next to its destination. */
+typedef struct Atomic {
+    char *path, *tmp;
+    FILE *f;
+} Atomic;
+
+static int atomic_open(Atomic *a, const char *path, char *err, size_t errlen)
+{
+    memset(a, 0, sizeof *a);
+    const char *slash = strrchr(path, '/');
+    if (slash && slash > path) {
+        char *dir = strndup(path, (size_t)(slash - path));
+        int rc = dir ? make_dirs(dir) : -1;
+        int e = errno;
+        if (rc != 0) {
+            seterr(err, errlen, "%s: cannot create directory '%s': %s", path,
+                   dir ? dir : "?", strerror(e));
+            free(dir);
+            return -1;
+        }
+        free(dir);
+    }
+    size_t n = strlen(path) + 64;
+    a->tmp = malloc(n);
+    a->path = strdup(path);
+    if (!a->tmp || !a->path) {
+        seterr(err, errlen, "%s: out of memory", path);
+        goto fail;
+    }
+    /* O_EXCL with a name unique to this process and moment; the kernel
+     * applies the umask to 0666, which mkstemp's 0600 would not */
+    int fd = -1;
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    for (int attempt = 0; attempt < 100 && fd < 0; attempt++) {
+        size_t dl = slash ? (size_t)(slash - path) + 1 : 0;
+        snprintf(a->tmp, n, "%.*s.%s.tmp%ld.%ld.%d", (int)dl, path,
+                 slash ? slash + 1 : path, (long)getpid(), (long)ts.tv_nsec, attempt);
+        fd = open(a->tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+        if (fd < 0 && errno != EEXIST)
+            break;
+    }
+    if (fd < 0) {
+        seterr(err, errlen, "%s: cannot create a temporary file: %s", path, strerror(errno));
+        goto fail;
+    }
+    a->f = fdopen(fd, "w");
+    if (!a->f) {
+        close(fd);
+        unlink(a->tmp);
+        seterr(err, errlen, "%s: %s", path, strerror(errno));
+        goto fail;
+    }
+    return 0;
+fail:
+    free(a->tmp);
+    free(a->path);
+    a->tmp = a->path = NULL;
+    return -1;
+}
+
+/* Flush, fsync and rename into place; on any failure (or when `ok` is 0)
+ * remove the temporary file and leave the destination untouched. */
+static int atomic_close(Atomic *a, int ok, char *err, size_t errlen)
+{
+    int rc = -1;
+    if (!a->f)
+        return -1;
+    if (!ok) {
+        fclose(a->f);
+    } else if (fflush(a->f) != 0 || ferror(a->f) || fsync(fileno(a->f)) != 0) {
+        seterr(err, errlen, "%s: cannot write: %s", a->path, strerror(errno));
+        fclose(a->f);
+    } else if (fclose(a->f) != 0) {
+        seterr(err, errlen, "%s: cannot write: %s", a->path, strerror(errno));
+    } else if (rename(a->tmp, a->path) != 0) {
+        seterr(err, errlen, "%s: cannot replace: %s", a->path, strerror(errno));
+    } else {
+        rc = 0;
+    }
+    if (rc != 0)
+        unlink(a->tmp);
+    free(a->tmp);
+    free(a->path);
+    memset(a, 0, sizeof *a);
+    return rc;
+}
+
+int write_atomic(const char *path, const void *data, size_t len, char *err, size_t errlen)
+{
+    Atomic a;
+    if (atomic_open(&a, path, err, errlen) != 0)
+        return -1;
+    int ok = fwrite(data, 1, len, a.f) == len;
+    if (!ok)
+        seterr(err, errlen, "%s: cannot write: %s", path, strerror(errno));
+    return atomic_close(&a, ok, err, errlen);
+}
+
+int trace_write_csv(const ScopeRec *s, const char *dir, char *err, size_t errlen)
+{
+    size_t n = strlen(dir) + strlen(s->stem) + 8;
+    char *path = malloc(n);
+    if (!path) {
+        seterr(err, errlen, "%s: out of memory", dir);
+        return -1;
+    }
+    snprintf(path, n, "%s%s%s.csv", dir, *dir && dir[strlen(dir) - 1] != '/' ? "/" : "", s->stem);
+    Atomic a;
+    int rc = -1;
+    if (atomic_open(&a, path, err, errlen) == 0) {
+        int ok = trace_csv_fprint(s, a.f) == 0;
+        if (!ok)
+            seterr(err, errlen, "%s: cannot write: %s", path, strerror(errno));
+        rc = atomic_close(&a, ok, err, errlen);
+    }
+    free(path);
+    return rc;
+}
+
+/*---- Reading ----*/
+
+typedef struct Cur {
+    const char *p, *end, *name;
+    int line;
+    const char *bol;              /* start of the current line, for columns */
+} Cur;
+
+static int cur_col(const Cur *c, const char *at) { return (int)(at - c->bol) + 1; }
+
+/* One field at c->p into a fresh string; *eor is set at the end of a record.
+ * NULL on bad quoting (err set). */
+static char *read_field(Cur *c, int *eor, char *err, size_t errlen)
+{
+    size_t cap = 32, n = 0;
+    char *out = malloc(cap);
+    if (!out) {
+        seterr(err, errlen, "%s: out of memory", c->name);
+        return NULL;
+    }
+    const char *start = c->p;
+    if (c->p < c->end && *c->p == '"') {
+        c->p++;
+        for (;;) {
+            if (c->p >= c->end) {
+                seterr(err, errlen, "%s:%d:%d: unterminated quoted field", c->name,
+                       c->line, cur_col(c, start));
+                free(out);
+                return NULL;
+            }
+            char ch = *c->p++;
+            if (ch == '"') {
+                if (c->p < c->end && *c->p == '"') {
+                    c->p++;
+                } else {
+                    break;
+                }
+            } else if (ch == '\n') {
+                c->line++;
+                c->bol = c->p;
+            }
+            if (n + 2 > cap) {
+                char *o2 = realloc(out, cap *= 2);
+                if (!o2) {
+                    free(out);
+                    seterr(err, errlen, "%s: out of memory", c->name);
+                    return NULL;
+                }
+                out = o2;
+            }
+            out[n++] = ch;
+        }
+        if (c->p < c->end && *c->p == '\r')
+            c->p++;
+        if (c->p < c->end && *c->p != ',' && *c->p != '\n') {
+            seterr(err, errlen, "%s:%d:%d: text after a closing quote", c->name, c->line,
+                   cur_col(c, c->p));
+            free(out);
+            return NULL;
+        }
+    } else {
+        const char *q = c->p;
+        while (q < c->end && *q != ',' && *q != '\n')
+            q++;
+        const char *e = q;
+        if (e > c->p && e[-1] == '\r')
+            e--;
+        n = (size_t)(e - c->p);
+        if (n + 1 > cap) {
+            char *o2 = realloc(out, n + 1);
+            if (!o2) {
+                free(out);
+                seterr(err, errlen, "%s: out of memory", c->name);
+                return NULL;
+            }
+            out = o2;
+        }
+        memcpy(out, c->p, n);
+        c->p = q;
+    }
+    out[n] = 0;
+    *eor = 1;
+    if (c->p < c->end && *c->p == ',') {
+        c->p++;
+        *eor = 0;
+    } else if (c->p < c->end) {         /* '\n' */
+        c->p++;
+        c->line++;
+        c->bol = c->p;
+    }
+    return out;
+}
+
+/* Group columns into plots by plot label, in order of first appearance;
+ * columns of one plot become adjacent (data permuted to match). */
+static int group_plots(ScopeRec *s)
+{
+    int nc = s->n_cols;
+    char **lab = calloc((size_t)nc + 1, sizeof *lab);
+    int *plot_of = calloc((size_t)nc + 1, sizeof *plot_of);
+    int *perm = calloc((size_t)nc + 1, sizeof *perm);
+    s->plot = calloc((size_t)nc + 1, sizeof *s->plot);
+    int rc = -1;
+    if (!lab || !plot_of || !perm || !s->plot)
+        goto done;
+    s->n_plots = 0;
+    for (int k = 0; k < nc; k++) {
+        size_t len = strlen(s->col[k]) + 1;
+        lab[k] = malloc(len);
+        if (!lab[k])
+            goto done;
+        trace_plot_of(s->col[k], lab[k], len);
+        int p = 0;
+        while (p < s->n_plots && strcmp(s->plot[p].label, lab[k]) != 0)
+            p++;
+        if (p == s->n_plots) {
+            s->plot[p].label = strdup(lab[k]);
+            if (!s->plot[p].label)
+                goto done;
+            s->plot[p].ymin = s->plot[p].ymax = NAN;
+            s->n_plots++;
+        }
+        plot_of[k] = p;
+        s->plot[p].width++;
+    }
+    int pos = 0;
+    for (int p = 0; p < s->n_plots; p++) {
+        s->plot[p].col0 = pos;
+        for (int k = 0; k < nc; k++)
+            if (plot_of[k] == p)
+                perm[pos++] = k;
+    }
+    int identity = 1;
+    for (int k = 0; k < nc; k++)
+        identity &= perm[k] == k;
+    if (!identity) {
+        char **col = malloc((size_t)nc * sizeof *col);
+        double *row = malloc((size_t)nc * sizeof *row);
+        if (!col || !row) {
+            free(col);
+            free(row);
+            goto done;
+        }
+        for (int k = 0; k < nc; k++)
+            col[k] = s->col[perm[k]];
+        memcpy(s->col, col, (size_t)nc * sizeof *col);
+        for (size_t i = 0; i < s->n; i++) {
+            double *y = s->y + i * (size_t)nc;
+            for (int k = 0; k < nc; k++)
+                row[k] = y[perm[k]];
+            memcpy(y, row, (size_t)nc * sizeof *row);
+        }
+        free(col);
+        free(row);
+    }
+    rc = 0;
+done:
+    for (int k = 0; lab && k < nc; k++)
+        free(lab[k]);
+    free(lab);
+    free(plot_of);
+    free(perm);
+    return rc;
+}
+
+/* A number field: optional blanks around a strtod number. */
+static int parse_num(const char *f, double *v)
+{
+    char *e;
+    while (*f == ' ' || *f == '\t')
+        f++;
+    if (!*f)
+        return -1;
+    *v = strtod(f, &e);
+    if (e == f)
+        return -1;
+    while (*e == ' ' || *e == '\t')
+        e++;
+    return *e ? -1 : 0;
+}
+
+static int starts_number(const char *p, const char *end)
+{
+    while (p < end && (*p == ' ' || *p == '\t'))
+        p++;
+    if (p < end && (*p == '+' || *p == '-'))
+        p++;
+    if (p >= end)
+        return 0;
+    if ((*p >= '0' && *p <= '9') || *p == '.')
+        return 1;
+    return (end - p >= 3) && (strncasecmp(p, "nan", 3) == 0 || strncasecmp(p, "inf", 3) == 0);
+}
+
+int trace_csv_parse(const char *text, size_t len, const char *name, int line0,
+                    ScopeRec *s, size_t *used, char *err, size_t errlen)
+{
+    memset(s, 0, sizeof *s);
+    Cur c = { text, text + len, name, line0, text };
+    /* a UTF-8 byte order mark, as spreadsheet programs write it */
+    if (len >= 3 && memcmp(text, "\xEF\xBB\xBF", 3) == 0)
+        c.p = c.bol = text + 3;
+    while (c.p < c.end && (*c.p == '\n' || *c.p == '\r')) {
+        if (*c.p == '\n') {
+            c.line++;
+            c.bol = c.p + 1;
+        }
+        c.p++;
+    }
+    if (c.p >= c.end) {
+        seterr(err, errlen, "%s: no header row (empty file)", name);
+        return -1;
+    }
+    int capc = 8, eor = 0;
+    s->col = malloc((size_t)capc * sizeof *s->col);
+    char *first = s->col ? read_field(&c, &eor, err, errlen) : NULL;
+    if (!first) {
+        if (!s->col)
+            seterr(err, errlen, "%s: out of memory", name);
+        goto fail;
+    }
+    free(first);                       /* the time column's heading: any name */
+    while (!eor) {
+        char *h = read_field(&c, &eor, err, errlen);
+        if (!h)
+            goto fail;
+        if (s->n_cols == capc) {
+            char **c2 = realloc(s->col, (size_t)(capc *= 2) * sizeof *c2);
+            if (!c2) {
+                free(h);
+                seterr(err, errlen, "%s: out of memory", name);
+                goto fail;
+            }
+            s->col = c2;
+        }
+        s->col[s->n_cols++] = h;
+    }
+    size_t nc = (size_t)s->n_cols;
+    double *row = malloc((nc + 1) * sizeof *row);
+    if (!row) {
+        seterr(err, errlen, "%s: out of memory", name);
+        goto fail;
+    }
+    while (c.p < c.end) {
+        const char *lp = c.p;
+        int line = c.line;
+        /* blank lines (a trailing newline, CRLF files) are not records */
+        const char *q = lp;
+        while (q < c.end && (*q == ' ' || *q == '\t' || *q == '\r'))
+            q++;
+        if (q >= c.end || *q == '\n') {
+            c.p = q < c.end ? q + 1 : q;
+            if (q < c.end) {
+                c.line++;
+                c.bol = c.p;
+            }
+            continue;
+        }
+        if (used && !starts_number(lp, c.end)) {
+            *used = (size_t)(lp - text);
+            free(row);
+            goto done;
+        }
+        size_t k = 0;
+        eor = 0;
+        while (!eor) {
+            const char *fs = c.p;
+            char *f = read_field(&c, &eor, err, errlen);
+            if (!f) {
+                free(row);
+                goto fail;
+            }
+            if (k > nc) {
+                seterr(err, errlen, "%s:%d:%d: more fields than the %zu of the header row",
+                       name, line, (int)(fs - lp) + 1, nc + 1);
+                free(f);
+                free(row);
+                goto fail;
+            }
+            if (parse_num(f, &row[k]) != 0) {
+                seterr(err, errlen, "%s:%d:%d: not a number: '%.40s'", name, line,
+                       (int)(fs - lp) + 1, f);
+                free(f);
+                free(row);
+                goto fail;
+            }
+            free(f);
+            k++;
+        }
+        if (k != nc + 1) {
+            seterr(err, errlen, "%s:%d: %zu fields, the header row has %zu", name, line, k,
+                   nc + 1);
+            free(row);
+            goto fail;
+        }
+        if (isnan(row[0])) {
+            seterr(err, errlen, "%s:%d:1: time is not a number", name, line);
+            free(row);
+            goto fail;
+        }
+        if (s->n > 0 && row[0] < s->t[s->n - 1]) {
+            seterr(err, errlen, "%s:%d:1: time goes backwards (%.17g after %.17g)", name,
+                   line, row[0], s->t[s->n - 1]);
+            free(row);
+            goto fail;
+        }
+        if (trace_append(s, row[0], row + 1) != 0) {
+            seterr(err, errlen, "%s: out of memory", name);
+            free(row);
+            goto fail;
+        }
+    }
+    free(row);
+    if (used)
+        *used = len;
+done:
+    if (group_plots(s) != 0) {
+        seterr(err, errlen, "%s: out of memory", name);
+        goto fail;
+    }
+    return 0;
+fail:
+    trace_free(s);
+    return -1;
+}
+
+int trace_read_csv(const char *path, ScopeRec *s, char *err, size_t errlen)
+{
+    memset(s, 0, sizeof *s);
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        seterr(err, errlen, "%s: cannot open: %s", path, strerror(errno));
+        return -1;
+    }
+    char *text = NULL;
+    size_t len = 0, cap = 0;
+    for (;;) {
+        if (len + 65536 > cap) {
+            size_t nc = cap ? 2 * cap : 1 << 16;
+            char *t2 = realloc(text, nc);
+            if (!t2) {
+                free(text);
+                fclose(f);
+                seterr(err, errlen, "%s: out of memory", path);
+                return -1;
+            }
+            text = t2;
+            cap = nc;
+        }
+        size_t got = fread(text + len, 1, cap - len, f);
+        len += got;
+        if (got == 0)
+            break;
+    }
+    int bad = ferror(f);
+    fclose(f);
+    if (bad) {
+        free(text);
+        seterr(err, errlen, "%s: read error", path);
+        return -1;
+    }
+    int rc = trace_csv_parse(text, len, path, 1, s, NULL, err, errlen);
+    free(text);
+    if (rc != 0)
+        return -1;
+    const char *base = strrchr(path, '/');
+    base = base ? base + 1 : path;
+    size_t bl = strlen(base);
+    if (bl > 4 && strcasecmp(base + bl - 4, ".csv") == 0)
+        bl -= 4;
+    s->stem = strndup(base, bl);
+    s->path = strndup(base, bl);
+    if (!s->stem || !s->path) {
+        trace_free(s);
+        seterr(err, errlen, "%s: out of memory", path);
+        return -1;
+    }
+    return 0;
+}
