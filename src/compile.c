@@ -1001,20 +1001,23 @@ static int infer_widths(Cx *cx)
         }
         if (changed)
             continue;
-        /* stalled: a loop through blocks without feedthrough; give the first
-         * unresolved output of such a block width 1 and go on */
+        /* stalled: a loop passes widths round; give the first unresolved
+         * output of a block with state width 1 (or, in a loop of
+         * feedthrough blocks — an algebraic loop the sort will report — of
+         * any block) and go on */
         int fixed = 0;
-        for (int i = 0; i < m->n_blk && !fixed; i++) {
-            BlockCtx *b = &m->blk[i];
-            int ft = 0;
-            for (int k = 0; k < b->n_in; k++)
-                ft |= b->in[k].feedthrough;
-            for (int k = 0; k < b->n_out && !fixed; k++)
-                if (!b->out[k].width && !ft) {
-                    b->out[k].width = 1;
-                    fixed = 1;
-                }
-        }
+        for (int any = 0; any < 2 && !fixed; any++)
+            for (int i = 0; i < m->n_blk && !fixed; i++) {
+                BlockCtx *b = &m->blk[i];
+                int ft = 0;
+                for (int k = 0; k < b->n_in; k++)
+                    ft |= b->in[k].feedthrough;
+                for (int k = 0; k < b->n_out && !fixed; k++)
+                    if (!b->out[k].width && (!ft || any)) {
+                        b->out[k].width = 1;
+                        fixed = 1;
+                    }
+            }
         if (!fixed)
             break;
     }
