@@ -1134,9 +1134,10 @@ static int sort_blocks(Model *m, DiagList *d)
                     int len = 0, start = sp;
                     while (start > 0 && stack[start] != w)
                         start--;
-                    for (int k = start; k <= sp && len < (int)sizeof msg - 300; k++)
+                    /* stack[k+1] feeds stack[k]: print in the direction of the signals */
+                    for (int k = sp; k >= start && len < (int)sizeof msg - 300; k--)
                         len += snprintf(msg + len, sizeof msg - (size_t)len, "'%s' -> ", m->blk[stack[k]].path);
-                    snprintf(msg + len, sizeof msg - (size_t)len, "'%s'", m->blk[w].path);
+                    snprintf(msg + len, sizeof msg - (size_t)len, "'%s'", m->blk[stack[sp]].path);
                     diag_err(d, m->file, 0, 0, "algebraic loop: %s", msg);
                     diag_hint(d, "every block on the loop passes its input straight to its output; "
                                  "break it with a block that has state (Integrator, Unit Delay, Transfer Function)");

@@ -39,7 +39,10 @@ typedef struct Run {
     double      stop;
     double      t_last_event;
     int         same_instant;
-    double      refine_dt;  /* largest spacing of recorded samples (0: none)   */
+    int         ncols;      /* all scopes' columns                              */
+    double     *rowbuf;     /* (REFINE_DEPTH + 2) rows of ncols                 */
+    double     *scale;      /* per column: largest magnitude recorded so far     */
+    double      tol_rel, tol_abs;   /* of the recorded polyline              */
     double      last_rec;
     double      last_progress;   /* wall time of the last progress line */
 } Run;
@@ -326,31 +329,92 @@ static const char *flag_text(int bdf, int flag)
     return bdf ? CVodeGetReturnFlagName(flag) : ERKStepGetReturnFlagName(flag);
 }
 
-/* Record interpolated samples inside the last step so that traces are never
- * coarser than refine_dt (peaks and plots stay faithful at large steps). */
+/* Between two accepted steps the integrator's dense output is sampled where
+ * the straight line between recorded samples would stray from the solution
+ * by more than the tolerance (relative to each trace's size so far), by
+ * bisection.  Traces stay faithful — peaks, oscillations — at large steps,
+ * and smooth stretches cost no samples. */
+enum { REFINE_DEPTH = 7 };
+
+static void gather(Model *m, double *row)
+{
+    for (int s = 0, c = 0; s < m->n_scope; s++) {
+        BlockCtx *b = &m->blk[m->scope_blk[s]];
+        for (int k = 0; k < b->n_in; k++) {
+            const double *u = blk_in(b, k);
+            for (int j = 0; j < b->in[k].width; j++)
+                row[c++] = u[j];
+        }
+    }
+}
+
+static int dense_row(Run *r, double t, N_Vector yi, double *row)
+{
+    Model *m = r->m;
+    int f = r->bdf ? CVodeGetDky(r->mem, t, 0, yi) : ERKStepGetDky(r->mem, t, 0, yi);
+    if (f != 0)
+        return -1;
+    double *x = m->x;
+    m->x = N_VGetArrayPointer(yi);
+    m->t = t;
+    eval_outputs(m);
+    gather(m, row);
+    m->x = x;
+    return 0;
+}
+
+static int bisect(Run *r, double t0, const double *y0, double t1, const double *y1, int depth, N_Vector yi)
+{
+    Model *m = r->m;
+    int nc = r->ncols;
+    double *ym = r->rowbuf + (size_t)(depth + 2) * (size_t)nc, tm = 0.5 * (t0 + t1);
+    if (dense_row(r, tm, yi, ym) != 0)
+        return 0;
+    double worst = 0;
+    for (int k = 0; k < nc; k++) {
+        double tol = r->tol_rel * r->scale[k] + r->tol_abs;
+        double e = fabs(ym[k] - 0.5 * (y0[k] + y1[k])) / tol;
+        if (e > worst)
+            worst = e;
+    }
+    if (!(worst > 1))
+        return 0;
+    if (depth + 1 < REFINE_DEPTH && bisect(r, t0, y0, tm, ym, depth + 1, yi) != 0)
+        return -1;
+    /* the deeper call reused the buffers below this depth: recompute ym */
+    if (dense_row(r, tm, yi, ym) != 0)
+        return 0;
+    m->t = tm;
+    for (int s = 0, c = 0; s < m->n_scope; s++) {
+        if (trace_append(&m->scope[s], tm, ym + c) != 0)
+            return -1;
+        c += m->scope[s].n_cols;
+    }
+    return depth + 1 < REFINE_DEPTH ? bisect(r, tm, ym, t1, y1, depth + 1, yi) : 0;
+}
+
 static int record_refined(Run *r, double t_end)
 {
     Model *m = r->m;
-    if (!(r->refine_dt > 0) || t_end - r->last_rec <= r->refine_dt * 1.0001)
+    if (!r->ncols || !(t_end > r->last_rec))
         return 0;
-    int n = (int)ceil((t_end - r->last_rec) / r->refine_dt) - 1;
-    double t0 = r->last_rec, h = (t_end - t0) / (n + 1);
-    N_Vector yi = N_VClone(r->y);
-    double *x = m->x;
-    int rc = 0;
-    for (int k = 1; k <= n && rc == 0; k++) {
-        double ti = t0 + k * h;
-        int f = r->bdf ? CVodeGetDky(r->mem, ti, 0, yi) : ERKStepGetDky(r->mem, ti, 0, yi);
-        if (f != 0)
-            break;
-        m->x = N_VGetArrayPointer(yi);
-        m->t = ti;
-        eval_outputs(m);
-        rc = record(m);
-        m->x = x;
+    double *y0 = r->rowbuf, *y1 = r->rowbuf + r->ncols;
+    for (int s = 0, c = 0; s < m->n_scope; s++) {   /* the last recorded row */
+        const ScopeRec *sr = &m->scope[s];
+        memcpy(y0 + c, sr->y + (sr->n - 1) * (size_t)sr->n_cols, (size_t)sr->n_cols * sizeof *y0);
+        c += sr->n_cols;
     }
+    N_Vector yi = N_VClone(r->y);
+    int rc = dense_row(r, t_end, yi, y1);
+    for (int k = 0; rc == 0 && k < r->ncols; k++) {
+        double a = fmax(fabs(y0[k]), fabs(y1[k]));
+        if (a > r->scale[k] && a == a && a < INFINITY)
+            r->scale[k] = a;
+    }
+    if (rc == 0)
+        rc = bisect(r, r->last_rec, y0, t_end, y1, 0, yi);
     N_VDestroy(yi);
-    return rc;
+    return rc < 0 ? -1 : 0;
 }
 
 static void progress(Run *r, int force)
@@ -378,7 +442,12 @@ int sim_run(Model *m, const SimOpts *o)
     r.n = m->nx > 0 ? m->nx : 1;
     r.nzc = m->nzc;
     r.roots = calloc((size_t)r.nzc + 1, sizeof *r.roots);
-    r.refine_dt = (r.stop - t0) / 5000;
+    for (int s = 0; s < m->n_scope; s++)
+        r.ncols += m->scope[s].n_cols;
+    r.rowbuf = calloc((size_t)(REFINE_DEPTH + 3) * (size_t)(r.ncols + 1), sizeof *r.rowbuf);
+    r.scale = calloc((size_t)r.ncols + 1, sizeof *r.scale);
+    r.tol_rel = 0.1 * m->sim.reltol;     /* a tenth of the integration's own */
+    r.tol_abs = 1e-12;
     int show = o && o->progress && isatty(2);
     if (SUNContext_Create(NULL, &r.ctx) != 0) {
         diag_err(m->diag, m->file, 0, 0, "cannot create the SUNDIALS context");
@@ -465,5 +534,7 @@ int sim_run(Model *m, const SimOpts *o)
     N_VDestroy(r.y);
     SUNContext_Free(&r.ctx);
     free(r.roots);
+    free(r.rowbuf);
+    free(r.scale);
     return rc;
 }
