@@ -5,313 +5,26 @@
  * matrices.  A tree rather than direct evaluation lets `&&`/`||` skip their
  * right side and lets `end` be resolved against the value being indexed.
  * Storage is row-major (ExVal); linear indexing and reductions follow
- * MATLAB's column-major meaning.
+ * MATLAB's column-major meaning.  Values, scopes, the operations on
+ * values and the built-in functions are in expr_fn.c (shared: expr_int.h).
  * SPDX-License-Identifier: MIT */
-#include "expr.h"
-#include "diag.h"
+#include "expr_int.h"
 
 #include <float.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stddef.h>
-#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-/* Largest array an expression may create: zeros(1e6) or 1:inf must fail
- * with a message, not exhaust memory. */
-#define MAX_ELEMS 10000000.0
 /* Nesting limits keep parser and evaluator recursion far from the stack's end. */
 #define MAX_PARSE_DEPTH 200
 #define MAX_TREE_DEPTH  1000
 
-static const ExVal EMPTY = { 0, 0, NULL };
-
-static int verr(ExError *e, int line, int col, const char *fmt, va_list ap)
-{
-    vsnprintf(e->msg, sizeof e->msg, fmt, ap);
-    e->line = line;
-    e->col = col;
-    return -1;
-}
-
-static int set_err(ExError *e, int line, int col, const char *fmt, ...)
-    __attribute__((format(printf, 4, 5)));
-static int set_err(ExError *e, int line, int col, const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    verr(e, line, col, fmt, ap);
-    va_end(ap);
-    return -1;
-}
-
-static int is_alpha(int c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_'; }
-static int is_digit(int c) { return c >= '0' && c <= '9'; }
-static int is_alnum(int c) { return is_alpha(c) || is_digit(c); }
 static int is_blank(int c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
 
-/*==== values ====*/
-
-static double numel(const ExVal *v) { return (double)v->rows * v->cols; }
-
-void ex_free(ExVal *v)
-{
-    if (!v)
-        return;
-    free(v->v);
-    *v = EMPTY;
-}
-
-int ex_copy(ExVal *dst, const ExVal *src)
-{
-    *dst = EMPTY;
-    if (!src || src->rows < 0 || src->cols < 0)
-        return -1;
-    size_t n = (size_t)src->rows * (size_t)src->cols;
-    if (n) {
-        if (!src->v || !(dst->v = malloc(n * sizeof *dst->v)))
-            return -1;
-        memcpy(dst->v, src->v, n * sizeof *dst->v);
-    }
-    dst->rows = src->rows;
-    dst->cols = src->cols;
-    return 0;
-}
-
-static const char *dimstr(char *buf, size_t n, const ExVal *v)
-{
-    snprintf(buf, n, "%dx%d", v->rows, v->cols);
-    return buf;
-}
-
-/* A number for messages, spelled as MATLAB prints NaN and Inf. */
-static const char *numstr(char *buf, size_t n, double x)
-{
-    if (isnan(x))
-        snprintf(buf, n, "NaN");
-    else if (isinf(x))
-        snprintf(buf, n, x > 0 ? "Inf" : "-Inf");
-    else
-        snprintf(buf, n, "%.15g", x);
-    return buf;
-}
-
-/* A new r x c value (uninitialised); negative sizes count as 0. */
-static int val_new(ExError *err, int line, int col, double r, double c, ExVal *out)
-{
-    *out = EMPTY;
-    if (r < 0)
-        r = 0;
-    if (c < 0)
-        c = 0;
-    if (r * c > MAX_ELEMS || r > MAX_ELEMS || c > MAX_ELEMS)
-        return set_err(err, line, col, "result of size %.0fx%.0f is too large (limit %.0f elements)",
-                       r, c, MAX_ELEMS);
-    size_t n = (size_t)r * (size_t)c;
-    if (n && !(out->v = malloc(n * sizeof *out->v)))
-        return set_err(err, line, col, "out of memory");
-    out->rows = (int)r;
-    out->cols = (int)c;
-    return 0;
-}
-
-/* Element k of a in MATLAB's column-major order. */
-static double at_colmajor(const ExVal *a, long k)
-{
-    long r = k % a->rows, c = k / a->rows;
-    return a->v[r * a->cols + c];
-}
-
-/*==== scopes ====*/
-
-struct ExScope {
-    const ExScope *parent;
-    int     n, cap;
-    char  **names;   /* insertion order, for ex_scope_name */
-    ExVal  *vals;
-    int    *slot;    /* open-addressing hash of index + 1; 0 is free */
-    int     hcap;    /* power of two, at least twice n */
-};
-
-static uint32_t name_hash(const char *s)
-{
-    uint32_t h = 2166136261u;
-    for (; *s; s++)
-        h = (h ^ (unsigned char)*s) * 16777619u;
-    return h;
-}
-
-static int scope_find(const ExScope *s, const char *name)
-{
-    if (!s->hcap)
-        return -1;
-    uint32_t m = (uint32_t)s->hcap - 1;
-    for (uint32_t h = name_hash(name) & m; s->slot[h]; h = (h + 1) & m) {
-        int k = s->slot[h] - 1;
-        if (strcmp(s->names[k], name) == 0)
-            return k;
-    }
-    return -1;
-}
-
-static int scope_rehash(ExScope *s, int hcap)
-{
-    int *slot = calloc((size_t)hcap, sizeof *slot);
-    if (!slot)
-        return -1;
-    uint32_t m = (uint32_t)hcap - 1;
-    for (int k = 0; k < s->n; k++) {
-        uint32_t h = name_hash(s->names[k]) & m;
-        while (slot[h])
-            h = (h + 1) & m;
-        slot[h] = k + 1;
-    }
-    free(s->slot);
-    s->slot = slot;
-    s->hcap = hcap;
-    return 0;
-}
-
-/* Store *v under name, taking its data (v is left empty).  0 or -1. */
-static int scope_put(ExScope *s, const char *name, ExVal *v)
-{
-    int k = scope_find(s, name);
-    if (k >= 0) {
-        ex_free(&s->vals[k]);
-        s->vals[k] = *v;
-        *v = EMPTY;
-        return 0;
-    }
-    if (s->n == s->cap) {
-        int cap = s->cap ? 2 * s->cap : 16;
-        char **nn = realloc(s->names, (size_t)cap * sizeof *nn);
-        if (!nn)
-            return -1;
-        s->names = nn;
-        ExVal *nv = realloc(s->vals, (size_t)cap * sizeof *nv);
-        if (!nv)
-            return -1;
-        s->vals = nv;
-        s->cap = cap;
-    }
-    if (2 * (s->n + 1) > s->hcap && scope_rehash(s, s->hcap ? 2 * s->hcap : 32))
-        return -1;
-    size_t len = strlen(name);
-    char *copy = malloc(len + 1);
-    if (!copy)
-        return -1;
-    memcpy(copy, name, len + 1);
-    uint32_t m = (uint32_t)s->hcap - 1, h = name_hash(name) & m;
-    while (s->slot[h])
-        h = (h + 1) & m;
-    s->slot[h] = s->n + 1;
-    s->names[s->n] = copy;
-    s->vals[s->n] = *v;
-    s->n++;
-    *v = EMPTY;
-    return 0;
-}
-
-/* Identifiers with optional dotted parts: `J_motor`, `machine.n_p`. */
-static int valid_name(const char *s)
-{
-    if (!s || !is_alpha((unsigned char)*s) || strcmp(s, "end") == 0)
-        return 0;
-    for (;;) {
-        while (is_alnum((unsigned char)*s))
-            s++;
-        if (!*s)
-            return 1;
-        if (*s != '.' || !is_alpha((unsigned char)s[1]))
-            return 0;
-        s++;
-    }
-}
-
-ExScope *ex_scope_new(const ExScope *parent)
-{
-    ExScope *s = calloc(1, sizeof *s);
-    if (s)
-        s->parent = parent;
-    return s;
-}
-
-void ex_scope_free(ExScope *s)
-{
-    if (!s)
-        return;
-    for (int k = 0; k < s->n; k++) {
-        free(s->names[k]);
-        ex_free(&s->vals[k]);
-    }
-    free(s->names);
-    free(s->vals);
-    free(s->slot);
-    free(s);
-}
-
-int ex_scope_set(ExScope *s, const char *name, const ExVal *v)
-{
-    ExVal c;
-    if (!s || !valid_name(name) || ex_copy(&c, v))
-        return -1;
-    if (scope_put(s, name, &c)) {
-        ex_free(&c);
-        return -1;
-    }
-    return 0;
-}
-
-int ex_scope_set_scalar(ExScope *s, const char *name, double x)
-{
-    ExVal v = { 1, 1, &x };
-    return ex_scope_set(s, name, &v);
-}
-
-const ExVal *ex_scope_get(const ExScope *s, const char *name)
-{
-    if (!name)
-        return NULL;
-    for (; s; s = s->parent) {
-        int k = scope_find(s, name);
-        if (k >= 0)
-            return &s->vals[k];
-    }
-    return NULL;
-}
-
-int ex_scope_count(const ExScope *s) { return s ? s->n : 0; }
-
-const char *ex_scope_name(const ExScope *s, int k)
-{
-    return s && k >= 0 && k < s->n ? s->names[k] : NULL;
-}
-
 /*==== lexer ====*/
-
-enum {
-    T_EOF, T_NL, T_NUM, T_NAME,
-    T_LP, T_RP, T_LB, T_RB, T_COMMA, T_SEMI, T_COLON, T_ASSIGN,
-    T_PLUS, T_MINUS, T_STAR, T_SLASH, T_BSLASH, T_CARET,
-    T_ESTAR, T_ESLASH, T_EBSLASH, T_ECARET, T_QUOTE, T_EQUOTE,
-    T_EQ, T_NE, T_LT, T_LE, T_GT, T_GE, T_AND, T_OR, T_ANDAND, T_OROR, T_NOT,
-    /* built-in functions that share the element-wise machinery */
-    OP_ATAN2, OP_HYPOT, OP_MOD, OP_REM, OP_MIN, OP_MAX, OP_COUNT
-};
-
-static const char *const op_text[OP_COUNT] = {
-    [T_LP] = "(", [T_RP] = ")", [T_LB] = "[", [T_RB] = "]", [T_COMMA] = ",",
-    [T_SEMI] = ";", [T_COLON] = ":", [T_ASSIGN] = "=", [T_PLUS] = "+", [T_MINUS] = "-",
-    [T_STAR] = "*", [T_SLASH] = "/", [T_BSLASH] = "\\", [T_CARET] = "^",
-    [T_ESTAR] = ".*", [T_ESLASH] = "./", [T_EBSLASH] = ".\\", [T_ECARET] = ".^",
-    [T_QUOTE] = "'", [T_EQUOTE] = ".'", [T_EQ] = "==", [T_NE] = "~=", [T_LT] = "<",
-    [T_LE] = "<=", [T_GT] = ">", [T_GE] = ">=", [T_AND] = "&", [T_OR] = "|",
-    [T_ANDAND] = "&&", [T_OROR] = "||", [T_NOT] = "~",
-    [OP_ATAN2] = "atan2", [OP_HYPOT] = "hypot", [OP_MOD] = "mod", [OP_REM] = "rem",
-    [OP_MIN] = "min", [OP_MAX] = "max",
-};
 
 typedef struct Tok {
     int    k;
@@ -337,7 +50,7 @@ static int lex_push(Lex *L, int k, size_t off, size_t len, int spb)
         int cap = L->cap ? 2 * L->cap : 64;
         Tok *t = realloc(L->t, (size_t)cap * sizeof *t);
         if (!t)
-            return set_err(L->err, L->line, (int)(off - L->bol) + 1, "out of memory");
+            return exi_set_err(L->err, L->line, (int)(off - L->bol) + 1, "out of memory");
         L->t = t;
         L->cap = cap;
     }
@@ -374,8 +87,8 @@ static int lex_block_comment(Lex *L)
         while (L->src[p] && L->src[p] != '\n')
             p++;
         if (!L->src[p])
-            return set_err(L->err, line0, col0,
-                           "unterminated block comment: '%%{' needs a line with '%%}'");
+            return exi_set_err(L->err, line0, col0,
+                               "unterminated block comment: '%%{' needs a line with '%%}'");
         p++;
         L->line++;
         L->bol = p;
@@ -408,14 +121,15 @@ static int lex_number(Lex *L, int spb)
         if (s[k] == '+' || s[k] == '-')
             k++;
         if (!is_digit((unsigned char)s[k]))
-            return set_err(L->err, L->line, col, "malformed number '%.*s': the exponent needs digits",
-                           (int)(k - i), s + i);
+            return exi_set_err(L->err, L->line, col,
+                               "malformed number '%.*s': the exponent needs digits",
+                               (int)(k - i), s + i);
         for (j = k; is_digit((unsigned char)s[j]); j++)
             ;
     }
     char buf[256];
     if (j - i >= sizeof buf)
-        return set_err(L->err, L->line, col, "number too long");
+        return exi_set_err(L->err, L->line, col, "number too long");
     memcpy(buf, s + i, j - i);
     buf[j - i] = 0;
     if (lex_push(L, T_NUM, i, j - i, spb))
@@ -456,7 +170,7 @@ static int lex_op(Lex *L, int *len)
         case '^': return T_ECARET;
         case '\'': return T_EQUOTE;
         }
-        return set_err(L->err, L->line, col, "unexpected '.'");
+        return exi_set_err(L->err, L->line, col, "unexpected '.'");
     case '=': if (d == '=') { *len = 2; return T_EQ; } return T_ASSIGN;
     case '~':
     case '!': if (d == '=') { *len = 2; return T_NE; } return T_NOT;
@@ -464,14 +178,14 @@ static int lex_op(Lex *L, int *len)
     case '>': if (d == '=') { *len = 2; return T_GE; } return T_GT;
     case '&': if (d == '&') { *len = 2; return T_ANDAND; } return T_AND;
     case '|': if (d == '|') { *len = 2; return T_OROR; } return T_OR;
-    case '"': return set_err(L->err, L->line, col, "strings are not supported");
+    case '"': return exi_set_err(L->err, L->line, col, "strings are not supported");
     case '{':
-    case '}': return set_err(L->err, L->line, col,
-                             "unexpected character '%c' (cell arrays are not supported)", c);
+    case '}': return exi_set_err(L->err, L->line, col,
+                                 "unexpected character '%c' (cell arrays are not supported)", c);
     }
     if ((unsigned char)c >= 0x20 && (unsigned char)c < 0x7f)
-        return set_err(L->err, L->line, col, "unexpected character '%c'", c);
-    return set_err(L->err, L->line, col, "unexpected byte 0x%02X", (unsigned char)c);
+        return exi_set_err(L->err, L->line, col, "unexpected character '%c'", c);
+    return exi_set_err(L->err, L->line, col, "unexpected byte 0x%02X", (unsigned char)c);
 }
 
 /* Tokenise the whole text; the array ends with T_EOF.  0 or -1. */
@@ -550,22 +264,6 @@ fail:
 
 /*==== syntax tree ====*/
 
-enum { N_NUM, N_NAME, N_CALL, N_END, N_ALL, N_UNARY, N_BINARY, N_TRANS, N_RANGE, N_MATRIX };
-
-typedef struct Node Node;
-struct Node {
-    int     kind, op;
-    int     line, col;     /* the operator or name: where errors point */
-    int     sline, scol;   /* the node's first token */
-    int     depth;
-    double  num;
-    const char *name;      /* N_NAME, N_CALL */
-    Node  **kid;
-    int     nkid;
-    int    *rowlen;        /* N_MATRIX: elements per row */
-    int     nrow;
-};
-
 /* Bump allocator for one parse; everything is freed together. */
 typedef struct ArenaBlk {
     struct ArenaBlk *next;
@@ -632,7 +330,7 @@ static void *p_unexpected(Parser *P, const Tok *t, const char *hint)
 {
     char d[64];
     tok_desc(P, t, d, sizeof d);
-    set_err(P->err, t->line, t->col, "unexpected %s%s", d, hint ? hint : "");
+    exi_set_err(P->err, t->line, t->col, "unexpected %s%s", d, hint ? hint : "");
     return NULL;
 }
 
@@ -640,13 +338,13 @@ static void *p_expected(Parser *P, const char *what, const Tok *t)
 {
     char d[64];
     tok_desc(P, t, d, sizeof d);
-    set_err(P->err, t->line, t->col, "expected '%s' but found %s", what, d);
+    exi_set_err(P->err, t->line, t->col, "expected '%s' but found %s", what, d);
     return NULL;
 }
 
 static void *p_oom(Parser *P, const Tok *t)
 {
-    set_err(P->err, t->line, t->col, "out of memory");
+    exi_set_err(P->err, t->line, t->col, "out of memory");
     return NULL;
 }
 
@@ -680,7 +378,7 @@ static Node *node_kids(Parser *P, Node *n, const Tok *t, Node *const *kid, int n
         if (kid[k]->depth + 1 > n->depth)
             n->depth = kid[k]->depth + 1;
     if (n->depth > MAX_TREE_DEPTH) {
-        set_err(P->err, t->line, t->col, "expression is too deeply nested");
+        exi_set_err(P->err, t->line, t->col, "expression is too deeply nested");
         return NULL;
     }
     return n;
@@ -863,8 +561,8 @@ static Node *parse_primary(Parser *P)
         P->pos++;
         if (tok_is_end(P, t)) {
             if (!P->idx_depth) {
-                set_err(P->err, t->line, t->col,
-                        "'end' is only allowed inside an index, as in v(end)");
+                exi_set_err(P->err, t->line, t->col,
+                            "'end' is only allowed inside an index, as in v(end)");
                 return NULL;
             }
             return node_new(P, N_END, t);
@@ -896,7 +594,7 @@ static Node *parse_primary(Parser *P)
     case T_LB:
         return parse_matrix(P);
     case T_QUOTE:
-        set_err(P->err, t->line, t->col, "strings are not supported");
+        exi_set_err(P->err, t->line, t->col, "strings are not supported");
         return NULL;
     case T_ASSIGN:
         return p_unexpected(P, t, " (use '==' to compare)");
@@ -908,7 +606,7 @@ static int enter(Parser *P)
 {
     if (++P->depth > MAX_PARSE_DEPTH) {
         const Tok *t = CUR(P);
-        set_err(P->err, t->line, t->col, "expression is too deeply nested");
+        exi_set_err(P->err, t->line, t->col, "expression is too deeply nested");
         return -1;
     }
     return 0;
@@ -1043,493 +741,6 @@ static Node *parse_expr(Parser *P)
     return n;
 }
 
-/*==== element-wise operations ====*/
-
-enum { BIN_OK, BIN_COMPLEX, BIN_NANLOGIC };
-
-static int binop(int op, double x, double y, double *r)
-{
-    switch (op) {
-    case T_PLUS: *r = x + y; break;
-    case T_MINUS: *r = x - y; break;
-    case T_STAR: case T_ESTAR: *r = x * y; break;
-    case T_SLASH: case T_ESLASH: *r = x / y; break;
-    case T_BSLASH: case T_EBSLASH: *r = y / x; break;
-    case T_CARET: case T_ECARET:
-        if (x < 0 && isfinite(y) && y != floor(y))
-            return BIN_COMPLEX;
-        *r = pow(x, y);
-        break;
-    case T_EQ: *r = x == y; break;
-    case T_NE: *r = x != y; break;
-    case T_LT: *r = x < y; break;
-    case T_LE: *r = x <= y; break;
-    case T_GT: *r = x > y; break;
-    case T_GE: *r = x >= y; break;
-    case T_AND:
-    case T_OR:
-        if (isnan(x) || isnan(y))
-            return BIN_NANLOGIC;
-        *r = op == T_AND ? (x != 0 && y != 0) : (x != 0 || y != 0);
-        break;
-    case OP_ATAN2: *r = atan2(x, y); break;
-    case OP_HYPOT: *r = hypot(x, y); break;
-    case OP_MOD:   /* sign of the divisor; mod(x, 0) is x */
-        if (y == 0) {
-            *r = x;
-        } else {
-            double m = fmod(x, y);
-            if (m != 0 && (m < 0) != (y < 0))
-                m += y;
-            *r = m;
-        }
-        break;
-    case OP_REM: *r = fmod(x, y); break;   /* rem(x, 0) is NaN, as in MATLAB */
-    case OP_MIN: *r = isnan(x) ? y : isnan(y) ? x : (y < x ? y : x); break;
-    case OP_MAX: *r = isnan(x) ? y : isnan(y) ? x : (y > x ? y : x); break;
-    default: *r = NAN; break;
-    }
-    return BIN_OK;
-}
-
-/* a op b element by element; a scalar operand is broadcast. */
-static int elementwise(ExError *err, int line, int col, int op, const ExVal *a,
-                       const ExVal *b, ExVal *out)
-{
-    double na = numel(a), nb = numel(b);
-    const ExVal *shape = na == 1 ? b : a;
-    char d1[32], d2[32];
-    *out = EMPTY;
-    if (na != 1 && nb != 1 && (a->rows != b->rows || a->cols != b->cols))
-        return set_err(err, line, col, "incompatible sizes %s and %s for '%s'",
-                       dimstr(d1, sizeof d1, a), dimstr(d2, sizeof d2, b), op_text[op]);
-    if (val_new(err, line, col, shape->rows, shape->cols, out))
-        return -1;
-    long n = (long)shape->rows * shape->cols;
-    for (long k = 0; k < n; k++) {
-        double x = na == 1 ? a->v[0] : a->v[k], y = nb == 1 ? b->v[0] : b->v[k];
-        int rc = binop(op, x, y, &out->v[k]);
-        if (rc == BIN_COMPLEX) {
-            ex_free(out);
-            return set_err(err, line, col,
-                           "'%s' of the negative base %s with the non-integer exponent %.6g "
-                           "gives a complex result (not supported)", op_text[op],
-                           numstr(d1, sizeof d1, x), y);
-        }
-        if (rc == BIN_NANLOGIC) {
-            ex_free(out);
-            return set_err(err, line, col, "NaN cannot be used as a logical value in '%s'",
-                           op_text[op]);
-        }
-    }
-    return 0;
-}
-
-static int matmul(ExError *err, int line, int col, const ExVal *a, const ExVal *b, ExVal *out)
-{
-    char d1[32], d2[32];
-    if (a->cols != b->rows)
-        return set_err(err, line, col,
-                       "incompatible sizes %s and %s for '*' (inner dimensions must agree; "
-                       "use '.*' for the element-wise product)",
-                       dimstr(d1, sizeof d1, a), dimstr(d2, sizeof d2, b));
-    if (val_new(err, line, col, a->rows, b->cols, out))
-        return -1;
-    int n = a->cols, nc = b->cols;
-    for (int i = 0; i < a->rows; i++)
-        for (int j = 0; j < nc; j++) {
-            double s = 0;
-            for (int k = 0; k < n; k++)
-                s += a->v[(long)i * n + k] * b->v[(long)k * nc + j];
-            out->v[(long)i * nc + j] = s;
-        }
-    return 0;
-}
-
-/* a^p for a square matrix and a non-negative integer p, by squaring. */
-static int matpow(ExError *err, int line, int col, const ExVal *a, double p, ExVal *out)
-{
-    ExVal base, acc, tmp;
-    int n = a->rows;
-    if (val_new(err, line, col, n, n, &acc))
-        return -1;
-    for (long k = 0; k < (long)n * n; k++)
-        acc.v[k] = k % (n + 1) == 0;
-    if (ex_copy(&base, a)) {
-        ex_free(&acc);
-        return set_err(err, line, col, "out of memory");
-    }
-    while (p > 0) {
-        if (fmod(p, 2) == 1) {
-            if (matmul(err, line, col, &acc, &base, &tmp))
-                goto fail;
-            ex_free(&acc);
-            acc = tmp;
-        }
-        p = floor(p / 2);
-        if (p > 0) {
-            if (matmul(err, line, col, &base, &base, &tmp))
-                goto fail;
-            ex_free(&base);
-            base = tmp;
-        }
-    }
-    ex_free(&base);
-    *out = acc;
-    return 0;
-fail:
-    ex_free(&base);
-    ex_free(&acc);
-    return -1;
-}
-
-static int transpose(ExError *err, int line, int col, const ExVal *a, ExVal *out)
-{
-    if (val_new(err, line, col, a->cols, a->rows, out))
-        return -1;
-    for (int r = 0; r < a->rows; r++)
-        for (int c = 0; c < a->cols; c++)
-            out->v[(long)c * a->rows + r] = a->v[(long)r * a->cols + c];
-    return 0;
-}
-
-enum { R_SUM, R_PROD, R_MIN, R_MAX };
-
-/* sum/prod/min/max along dim (1 down the columns, 2 along the rows; 0: the
- * first dimension that is not 1, as MATLAB picks it). */
-static int reduce(ExError *err, int line, int col, const ExVal *a, int dim, int kind, ExVal *out)
-{
-    static const double init[] = { 0, 1, NAN, NAN };
-    if (dim == 0 && a->rows == 0 && a->cols == 0) {
-        if (kind == R_MIN || kind == R_MAX) {
-            *out = EMPTY;
-            return 0;
-        }
-        if (val_new(err, line, col, 1, 1, out))
-            return -1;
-        out->v[0] = init[kind];
-        return 0;
-    }
-    if (dim == 0)
-        dim = a->rows != 1 ? 1 : 2;
-    int len = dim == 1 ? a->rows : a->cols, cnt = dim == 1 ? a->cols : a->rows;
-    if (len == 0 && (kind == R_MIN || kind == R_MAX)) {
-        *out = EMPTY;
-        return 0;
-    }
-    if (val_new(err, line, col, dim == 1 ? 1 : a->rows, dim == 1 ? a->cols : 1, out))
-        return -1;
-    for (int j = 0; j < cnt; j++) {
-        double acc = init[kind];
-        for (int i = 0; i < len; i++) {
-            double x = dim == 1 ? a->v[(long)i * a->cols + j] : a->v[(long)j * a->cols + i];
-            switch (kind) {
-            case R_SUM: acc += x; break;
-            case R_PROD: acc *= x; break;
-            case R_MIN: if (!isnan(x) && (isnan(acc) || x < acc)) acc = x; break;
-            case R_MAX: if (!isnan(x) && (isnan(acc) || x > acc)) acc = x; break;
-            }
-        }
-        out->v[j] = acc;
-    }
-    return 0;
-}
-
-/*==== built-in functions and constants ====*/
-
-typedef struct Ev {
-    const ExScope *s;
-    ExError *err;
-} Ev;
-
-typedef struct Builtin Builtin;
-typedef int (*BuiltinFn)(Ev *ev, const Node *at, const Builtin *b, ExVal *a, int na, ExVal *out);
-struct Builtin {
-    const char *name;
-    int amin, amax;
-    BuiltinFn fn;
-    int tag;
-};
-
-static int b_fail(Ev *ev, const Node *at, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-static int b_fail(Ev *ev, const Node *at, const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    verr(ev->err, at->line, at->col, fmt, ap);
-    va_end(ap);
-    return -1;
-}
-
-/* Argument k (0-based) of b must be a scalar. */
-static int scalar_arg(Ev *ev, const Node *at, const Builtin *b, const ExVal *a, int k, double *x)
-{
-    char d[32];
-    if (numel(&a[k]) != 1)
-        return b_fail(ev, at, "argument %d of '%s' must be a scalar, not %s", k + 1, b->name,
-                      dimstr(d, sizeof d, &a[k]));
-    *x = a[k].v[0];
-    return 0;
-}
-
-/* Like scalar_arg, and a positive integer (a dimension number). */
-static int dim_arg(Ev *ev, const Node *at, const Builtin *b, const ExVal *a, int k, int *dim)
-{
-    char d[32];
-    double x;
-    if (scalar_arg(ev, at, b, a, k, &x))
-        return -1;
-    if (!(x >= 1 && x <= 1e9 && x == floor(x)))
-        return b_fail(ev, at, "argument %d of '%s' must be a positive integer dimension, not %s",
-                      k + 1, b->name, numstr(d, sizeof d, x));
-    *dim = (int)x;
-    return 0;
-}
-
-enum { M_SQRT, M_SIN, M_COS, M_TAN, M_ASIN, M_ACOS, M_ATAN, M_SINH, M_COSH, M_TANH,
-       M_EXP, M_LOG, M_LOG10, M_LOG2, M_ABS, M_SIGN, M_FLOOR, M_CEIL, M_ROUND, M_FIX };
-
-static int fn_map1(Ev *ev, const Node *at, const Builtin *b, ExVal *a, int na, ExVal *out)
-{
-    char d[32];
-    (void)na;
-    long n = (long)a[0].rows * a[0].cols;
-    for (long k = 0; k < n; k++) {
-        double x = a[0].v[k];
-        int bad = ((b->tag == M_SQRT || b->tag == M_LOG || b->tag == M_LOG10 ||
-                    b->tag == M_LOG2) && x < 0) ||
-                  ((b->tag == M_ASIN || b->tag == M_ACOS) && fabs(x) > 1);
-        if (bad)
-            return b_fail(ev, at, "%s(%s) would be complex (complex values are not supported)",
-                          b->name, numstr(d, sizeof d, x));
-    }
-    /* the argument is ours: transform it in place */
-    *out = a[0];
-    a[0] = EMPTY;
-    for (long k = 0; k < n; k++) {
-        double x = out->v[k], y;
-        switch (b->tag) {
-        case M_SQRT: y = sqrt(x); break;
-        case M_SIN: y = sin(x); break;
-        case M_COS: y = cos(x); break;
-        case M_TAN: y = tan(x); break;
-        case M_ASIN: y = asin(x); break;
-        case M_ACOS: y = acos(x); break;
-        case M_ATAN: y = atan(x); break;
-        case M_SINH: y = sinh(x); break;
-        case M_COSH: y = cosh(x); break;
-        case M_TANH: y = tanh(x); break;
-        case M_EXP: y = exp(x); break;
-        case M_LOG: y = log(x); break;
-        case M_LOG10: y = log10(x); break;
-        case M_LOG2: y = log2(x); break;
-        case M_ABS: y = fabs(x); break;
-        case M_SIGN: y = x > 0 ? 1 : x < 0 ? -1 : x; break;   /* keeps 0 and NaN */
-        case M_FLOOR: y = floor(x); break;
-        case M_CEIL: y = ceil(x); break;
-        case M_ROUND: y = round(x); break;   /* halves away from zero, like MATLAB */
-        default: y = trunc(x); break;        /* fix */
-        }
-        out->v[k] = y;
-    }
-    return 0;
-}
-
-static int fn_map2(Ev *ev, const Node *at, const Builtin *b, ExVal *a, int na, ExVal *out)
-{
-    (void)na;
-    return elementwise(ev->err, at->line, at->col, b->tag, &a[0], &a[1], out);
-}
-
-/* min(v), max(v) reduce; min(a, b), max(a, b) compare element-wise. */
-static int fn_minmax(Ev *ev, const Node *at, const Builtin *b, ExVal *a, int na, ExVal *out)
-{
-    if (na == 2)
-        return elementwise(ev->err, at->line, at->col, b->tag == R_MIN ? OP_MIN : OP_MAX,
-                           &a[0], &a[1], out);
-    return reduce(ev->err, at->line, at->col, &a[0], 0, b->tag, out);
-}
-
-static int fn_sumprod(Ev *ev, const Node *at, const Builtin *b, ExVal *a, int na, ExVal *out)
-{
-    int dim = 0;
-    if (na == 2 && dim_arg(ev, at, b, a, 1, &dim))
-        return -1;
-    if (dim > 2)   /* along a third dimension nothing is combined */
-        return ex_copy(out, &a[0]) ? b_fail(ev, at, "out of memory") : 0;
-    return reduce(ev->err, at->line, at->col, &a[0], dim, b->tag, out);
-}
-
-static int make_scalar(Ev *ev, const Node *at, double x, ExVal *out)
-{
-    if (val_new(ev->err, at->line, at->col, 1, 1, out))
-        return -1;
-    out->v[0] = x;
-    return 0;
-}
-
-static int fn_numel(Ev *ev, const Node *at, const Builtin *b, ExVal *a, int na, ExVal *out)
-{
-    (void)na;
-    double n = numel(&a[0]);
-    if (b->tag == 1)   /* length: the longest dimension, 0 when empty */
-        n = n == 0 ? 0 : (a[0].rows > a[0].cols ? a[0].rows : a[0].cols);
-    return make_scalar(ev, at, n, out);
-}
-
-static int fn_size(Ev *ev, const Node *at, const Builtin *b, ExVal *a, int na, ExVal *out)
-{
-    if (na == 2) {
-        int dim = 0;
-        if (dim_arg(ev, at, b, a, 1, &dim))
-            return -1;
-        return make_scalar(ev, at, dim == 1 ? a[0].rows : dim == 2 ? a[0].cols : 1, out);
-    }
-    if (val_new(ev->err, at->line, at->col, 1, 2, out))
-        return -1;
-    out->v[0] = a[0].rows;
-    out->v[1] = a[0].cols;
-    return 0;
-}
-
-/* The size arguments of zeros/ones/eye/inf/...: (), (n), ([r c]), (r, c). */
-static int size_args(Ev *ev, const Node *at, const Builtin *b, ExVal *a, int na,
-                     double *r, double *c)
-{
-    double d[2] = { 1, 1 };
-    char buf[32];
-    if (na == 1) {
-        double n = numel(&a[0]);
-        if (n != 1 && n != 2)
-            return b_fail(ev, at, "the size argument of '%s' must be a scalar or [rows cols], not %s",
-                          b->name, dimstr(buf, sizeof buf, &a[0]));
-        d[0] = a[0].v[0];
-        d[1] = n == 2 ? a[0].v[1] : a[0].v[0];
-    } else if (na == 2) {
-        if (scalar_arg(ev, at, b, a, 0, &d[0]) || scalar_arg(ev, at, b, a, 1, &d[1]))
-            return -1;
-    }
-    for (int k = 0; k < 2; k++) {
-        if (isnan(d[k]) || d[k] != floor(d[k]))
-            return b_fail(ev, at, "the sizes given to '%s' must be integers, not %s", b->name,
-                          numstr(buf, sizeof buf, d[k]));
-        if (d[k] < 0)
-            d[k] = 0;
-    }
-    *r = d[0];
-    *c = d[1];
-    return 0;
-}
-
-enum { F_ZEROS, F_ONES, F_EYE, F_PI, F_E, F_INF, F_NAN, F_TRUE, F_FALSE, F_EPS };
-
-static int fn_fill(Ev *ev, const Node *at, const Builtin *b, ExVal *a, int na, ExVal *out)
-{
-    static const double val[] = { 0, 1, 0, 3.14159265358979323846, 2.71828182845904523536,
-                                  INFINITY, NAN, 1, 0, DBL_EPSILON };
-    double r = 0, c = 0;
-    if (size_args(ev, at, b, a, na, &r, &c) || val_new(ev->err, at->line, at->col, r, c, out))
-        return -1;
-    for (int i = 0; i < out->rows; i++)
-        for (int j = 0; j < out->cols; j++)
-            out->v[(long)i * out->cols + j] = b->tag == F_EYE ? (i == j) : val[b->tag];
-    return 0;
-}
-
-static int fn_linspace(Ev *ev, const Node *at, const Builtin *b, ExVal *a, int na, ExVal *out)
-{
-    double x0 = 0, x1 = 0, n = 100;
-    if (scalar_arg(ev, at, b, a, 0, &x0) || scalar_arg(ev, at, b, a, 1, &x1) ||
-        (na == 3 && scalar_arg(ev, at, b, a, 2, &n)))
-        return -1;
-    if (isnan(n))
-        return b_fail(ev, at, "the number of points of 'linspace' is NaN");
-    n = n < 1 ? 0 : floor(n);
-    if (val_new(ev->err, at->line, at->col, 1, n, out))
-        return -1;
-    for (int k = 0; k < out->cols; k++)
-        out->v[k] = k == out->cols - 1 ? x1 : x0 + (x1 - x0) * k / (n - 1);
-    return 0;
-}
-
-/* Sorted by name only for the reader; lookups are linear (the list is short). */
-static const Builtin builtins[] = {
-    { "Inf", 0, 2, fn_fill, F_INF },
-    { "NaN", 0, 2, fn_fill, F_NAN },
-    { "abs", 1, 1, fn_map1, M_ABS },
-    { "acos", 1, 1, fn_map1, M_ACOS },
-    { "asin", 1, 1, fn_map1, M_ASIN },
-    { "atan", 1, 1, fn_map1, M_ATAN },
-    { "atan2", 2, 2, fn_map2, OP_ATAN2 },
-    { "ceil", 1, 1, fn_map1, M_CEIL },
-    { "cos", 1, 1, fn_map1, M_COS },
-    { "cosh", 1, 1, fn_map1, M_COSH },
-    { "e", 0, 2, fn_fill, F_E },
-    { "eps", 0, 2, fn_fill, F_EPS },
-    { "exp", 1, 1, fn_map1, M_EXP },
-    { "eye", 0, 2, fn_fill, F_EYE },
-    { "false", 0, 2, fn_fill, F_FALSE },
-    { "fix", 1, 1, fn_map1, M_FIX },
-    { "floor", 1, 1, fn_map1, M_FLOOR },
-    { "hypot", 2, 2, fn_map2, OP_HYPOT },
-    { "inf", 0, 2, fn_fill, F_INF },
-    { "length", 1, 1, fn_numel, 1 },
-    { "linspace", 2, 3, fn_linspace, 0 },
-    { "log", 1, 1, fn_map1, M_LOG },
-    { "log10", 1, 1, fn_map1, M_LOG10 },
-    { "log2", 1, 1, fn_map1, M_LOG2 },
-    { "max", 1, 2, fn_minmax, R_MAX },
-    { "min", 1, 2, fn_minmax, R_MIN },
-    { "mod", 2, 2, fn_map2, OP_MOD },
-    { "nan", 0, 2, fn_fill, F_NAN },
-    { "numel", 1, 1, fn_numel, 0 },
-    { "ones", 0, 2, fn_fill, F_ONES },
-    { "pi", 0, 2, fn_fill, F_PI },
-    { "prod", 1, 2, fn_sumprod, R_PROD },
-    { "rem", 2, 2, fn_map2, OP_REM },
-    { "round", 1, 1, fn_map1, M_ROUND },
-    { "sign", 1, 1, fn_map1, M_SIGN },
-    { "sin", 1, 1, fn_map1, M_SIN },
-    { "sinh", 1, 1, fn_map1, M_SINH },
-    { "size", 1, 2, fn_size, 0 },
-    { "sqrt", 1, 1, fn_map1, M_SQRT },
-    { "sum", 1, 2, fn_sumprod, R_SUM },
-    { "tan", 1, 1, fn_map1, M_TAN },
-    { "tanh", 1, 1, fn_map1, M_TANH },
-    { "true", 0, 2, fn_fill, F_TRUE },
-    { "zeros", 0, 2, fn_fill, F_ZEROS },
-};
-#define N_BUILTINS ((int)(sizeof builtins / sizeof builtins[0]))
-
-static const Builtin *builtin_find(const char *name)
-{
-    for (int k = 0; k < N_BUILTINS; k++)
-        if (strcmp(builtins[k].name, name) == 0)
-            return &builtins[k];
-    return NULL;
-}
-
-const char *ex_suggest(const ExScope *s, const char *name)
-{
-    int n = N_BUILTINS;
-    for (const ExScope *p = s; p; p = p->parent)
-        n += p->n;
-    const char **cand = malloc((size_t)n * sizeof *cand);
-    if (!cand || !name) {
-        free(cand);
-        return NULL;
-    }
-    int k = 0;
-    for (const ExScope *p = s; p; p = p->parent)
-        for (int j = 0; j < p->n; j++)
-            cand[k++] = p->names[j];
-    for (int j = 0; j < N_BUILTINS; j++)
-        cand[k++] = builtins[j].name;
-    const char *best = diag_nearest(name, cand, k);
-    free(cand);
-    return best;
-}
 
 /*==== evaluation ====*/
 
@@ -1547,7 +758,7 @@ static int e_fail(Ev *ev, const Node *n, int at_start, const char *fmt, ...)
 {
     va_list ap;
     va_start(ap, fmt);
-    verr(ev->err, at_start ? n->sline : n->line, at_start ? n->scol : n->col, fmt, ap);
+    exi_verr(ev->err, at_start ? n->sline : n->line, at_start ? n->scol : n->col, fmt, ap);
     va_end(ap);
     return -1;
 }
@@ -1620,13 +831,13 @@ static int eval_index(Ev *ev, const Node *arg, const char *name, const ExVal *ba
         double v = x.v[i];
         if (!(v >= 1 && v <= 2147483647.0 && v == floor(v))) {
             e_fail(ev, arg, 1, "%s %s into '%s' is not a positive integer%s", what,
-                   numstr(d, sizeof d, v), name,
+                   exi_numstr(d, sizeof d, v), name,
                    v == 0 ? " (indices start at 1)" : "");
             goto fail;
         }
         if (extent >= 0 && v > (double)extent) {
             e_fail(ev, arg, 1, "%s %.0f out of range for '%s' (%s)", what, v, name,
-                   dimstr(d, sizeof d, base));
+                   exi_dimstr(d, sizeof d, base));
             goto fail;
         }
         ix->k[i] = (long)v - 1;
@@ -1673,7 +884,7 @@ static int index_read(Ev *ev, const Node *n, const ExVal *base, ExVal *out)
         int idx_vec = I.rows == 1 || I.cols == 1 || I.n == 0;
         double r = I.all ? cnt : base_vec && idx_vec ? (base->rows == 1 ? 1 : cnt) : I.rows;
         double c = I.all ? 1 : base_vec && idx_vec ? (base->rows == 1 ? cnt : 1) : I.cols;
-        if (!val_new(ev->err, n->line, n->col, r, c, out)) {
+        if (!exi_val_new(ev->err, n->line, n->col, r, c, out)) {
             for (long i = 0; i < cnt; i++)
                 out->v[i] = at_colmajor(base, idx_at(&I, i));
             rc = 0;
@@ -1688,7 +899,7 @@ static int index_read(Ev *ev, const Node *n, const ExVal *base, ExVal *out)
         return -1;
     }
     long nr = idx_count(&I, base->rows), nc = idx_count(&J, base->cols);
-    if (!val_new(ev->err, n->line, n->col, nr, nc, out)) {
+    if (!exi_val_new(ev->err, n->line, n->col, nr, nc, out)) {
         for (long i = 0; i < nr; i++)
             for (long j = 0; j < nc; j++)
                 out->v[i * nc + j] = base->v[idx_at(&I, i) * base->cols + idx_at(&J, j)];
@@ -1707,7 +918,7 @@ static int eval_name(Ev *ev, const Node *n, const EndCtx *ec, ExVal *out)
             return index_read(ev, n, v, out);
         return ex_copy(out, v) ? e_fail(ev, n, 0, "out of memory") : 0;
     }
-    const Builtin *b = builtin_find(n->name);
+    const Builtin *b = exi_builtin_find(n->name);
     if (b)
         return call_builtin(ev, n, b, ec, out);
     return unknown_name(ev, n);
@@ -1718,10 +929,11 @@ static int truth(Ev *ev, const Node *n, const ExVal *x, int *t)
 {
     char d[32];
     if (numel(x) != 1)
-        return e_fail(ev, n, 0, "the operands of '%s' must be scalars, not %s", op_text[n->op],
-                      dimstr(d, sizeof d, x));
+        return e_fail(ev, n, 0, "the operands of '%s' must be scalars, not %s", exi_op_text[n->op],
+                      exi_dimstr(d, sizeof d, x));
     if (isnan(x->v[0]))
-        return e_fail(ev, n, 0, "NaN cannot be used as a logical value in '%s'", op_text[n->op]);
+        return e_fail(ev, n, 0, "NaN cannot be used as a logical value in '%s'",
+                      exi_op_text[n->op]);
     *t = x->v[0] != 0;
     return 0;
 }
@@ -1744,7 +956,7 @@ static int eval_shortcircuit(Ev *ev, const Node *n, const EndCtx *ec, ExVal *out
         if (rc)
             return -1;
     }
-    return make_scalar(ev, n, t, out);
+    return exi_make_scalar(ev, n, t, out);
 }
 
 static int eval_binary(Ev *ev, const Node *n, const EndCtx *ec, ExVal *out)
@@ -1764,42 +976,42 @@ static int eval_binary(Ev *ev, const Node *n, const EndCtx *ec, ExVal *out)
     switch (n->op) {
     case T_STAR:
         if (na == 1 || nb == 1)
-            rc = elementwise(ev->err, n->line, n->col, T_STAR, &a, &b, out);
+            rc = exi_elementwise(ev->err, n->line, n->col, T_STAR, &a, &b, out);
         else
-            rc = matmul(ev->err, n->line, n->col, &a, &b, out);
+            rc = exi_matmul(ev->err, n->line, n->col, &a, &b, out);
         break;
     case T_SLASH:
         if (nb == 1)
-            rc = elementwise(ev->err, n->line, n->col, T_SLASH, &a, &b, out);
+            rc = exi_elementwise(ev->err, n->line, n->col, T_SLASH, &a, &b, out);
         else
             rc = e_fail(ev, n, 0, "matrix right division (%s / %s) is not supported: the divisor "
                         "of '/' must be a scalar (use './' for element-wise division)",
-                        dimstr(d1, sizeof d1, &a), dimstr(d2, sizeof d2, &b));
+                        exi_dimstr(d1, sizeof d1, &a), exi_dimstr(d2, sizeof d2, &b));
         break;
     case T_BSLASH:
         if (na == 1)
-            rc = elementwise(ev->err, n->line, n->col, T_BSLASH, &a, &b, out);
+            rc = exi_elementwise(ev->err, n->line, n->col, T_BSLASH, &a, &b, out);
         else
             rc = e_fail(ev, n, 0, "matrix left division (%s \\ %s) is not supported: the left "
                         "operand of '\\' must be a scalar (use '.\\' for element-wise division)",
-                        dimstr(d1, sizeof d1, &a), dimstr(d2, sizeof d2, &b));
+                        exi_dimstr(d1, sizeof d1, &a), exi_dimstr(d2, sizeof d2, &b));
         break;
     case T_CARET:
         if (na == 1 && nb == 1)
-            rc = elementwise(ev->err, n->line, n->col, T_CARET, &a, &b, out);
+            rc = exi_elementwise(ev->err, n->line, n->col, T_CARET, &a, &b, out);
         else if (nb != 1 || a.rows != a.cols)
             rc = e_fail(ev, n, 0, "'^' needs a square matrix and a scalar exponent, not %s ^ %s "
                         "(use '.^' for the element-wise power)",
-                        dimstr(d1, sizeof d1, &a), dimstr(d2, sizeof d2, &b));
+                        exi_dimstr(d1, sizeof d1, &a), exi_dimstr(d2, sizeof d2, &b));
         else if (!(b.v[0] >= 0 && b.v[0] == floor(b.v[0])))
             rc = e_fail(ev, n, 0, "matrix power with the exponent %s is not supported (only "
                         "non-negative integers; use '.^' for the element-wise power)",
-                        numstr(d1, sizeof d1, b.v[0]));
+                        exi_numstr(d1, sizeof d1, b.v[0]));
         else
-            rc = matpow(ev->err, n->line, n->col, &a, b.v[0], out);
+            rc = exi_matpow(ev->err, n->line, n->col, &a, b.v[0], out);
         break;
     default:
-        rc = elementwise(ev->err, n->line, n->col, n->op, &a, &b, out);
+        rc = exi_elementwise(ev->err, n->line, n->col, n->op, &a, &b, out);
         break;
     }
     ex_free(&a);
@@ -1838,7 +1050,7 @@ static int eval_range(Ev *ev, const Node *n, const EndCtx *ec, ExVal *out)
             return -1;
         if (numel(&x) != 1) {
             e_fail(ev, n->kid[k], 1, "the bounds and step of ':' must be scalars, not %s",
-                   dimstr(d, sizeof d, &x));
+                   exi_dimstr(d, sizeof d, &x));
             ex_free(&x);
             return -1;
         }
@@ -1847,16 +1059,17 @@ static int eval_range(Ev *ev, const Node *n, const EndCtx *ec, ExVal *out)
     }
     double a = b[0], s = n->nkid == 3 ? b[1] : 1, z = n->nkid == 3 ? b[2] : b[1];
     if (isnan(a) || isnan(s) || isnan(z))
-        return make_scalar(ev, n, NAN, out);
+        return exi_make_scalar(ev, n, NAN, out);
     if (s == 0 || (s > 0 && a > z) || (s < 0 && a < z))
-        return val_new(ev->err, n->line, n->col, 1, 0, out);
+        return exi_val_new(ev->err, n->line, n->col, 1, 0, out);
     /* count with a tolerance, so 0:0.1:0.3 has four elements */
     double tol = 3 * DBL_EPSILON * fmax(fabs(a), fabs(z)) / fabs(s);
     double q = (z - a) / s, cnt = floor(q + tol) + 1;
     if (!isfinite(q) || cnt > MAX_ELEMS)
         return e_fail(ev, n, 0, "the range %s:%s:%s has too many elements",
-                      numstr(d, sizeof d, a), numstr(d2, sizeof d2, s), numstr(d3, sizeof d3, z));
-    if (val_new(ev->err, n->line, n->col, 1, cnt, out))
+                      exi_numstr(d, sizeof d, a), exi_numstr(d2, sizeof d2, s),
+                      exi_numstr(d3, sizeof d3, z));
+    if (exi_val_new(ev->err, n->line, n->col, 1, cnt, out))
         return -1;
     long m = out->cols;
     /* the upper half counts back from the end, which is the exact bound
@@ -1887,8 +1100,8 @@ static int concat(Ev *ev, const Node *const *at, ExVal *blk, int m, int horiz, E
             acc.cols = horiz ? 0 : blk[k].cols;
         } else if (along != (horiz ? acc.rows : acc.cols)) {
             return e_fail(ev, at[k], 1, "incompatible sizes %s and %s for %s concatenation "
-                          "(%s counts differ)", dimstr(d1, sizeof d1, &acc),
-                          dimstr(d2, sizeof d2, &blk[k]), horiz ? "horizontal" : "vertical",
+                          "(%s counts differ)", exi_dimstr(d1, sizeof d1, &acc),
+                          exi_dimstr(d2, sizeof d2, &blk[k]), horiz ? "horizontal" : "vertical",
                           horiz ? "row" : "column");
         }
         if (horiz)
@@ -1903,7 +1116,7 @@ static int concat(Ev *ev, const Node *const *at, ExVal *blk, int m, int horiz, E
         *out = EMPTY;
         return 0;
     }
-    if (val_new(ev->err, at[0]->sline, at[0]->scol, acc.rows, acc.cols, out))
+    if (exi_val_new(ev->err, at[0]->sline, at[0]->scol, acc.rows, acc.cols, out))
         return -1;
     long off = 0;
     for (int k = 0; k < m; k++) {
@@ -1964,14 +1177,14 @@ static int eval(Ev *ev, const Node *n, const EndCtx *ec, ExVal *out)
     *out = EMPTY;
     switch (n->kind) {
     case N_NUM:
-        return make_scalar(ev, n, n->num, out);
+        return exi_make_scalar(ev, n, n->num, out);
     case N_NAME:
     case N_CALL:
         return eval_name(ev, n, ec, out);
     case N_END:
         if (!ec)
             return e_fail(ev, n, 0, "'end' is only allowed inside an index, as in v(end)");
-        return make_scalar(ev, n, ec->nargs == 1 ? numel(ec->v) : ec->pos == 0 ? ec->v->rows
+        return exi_make_scalar(ev, n, ec->nargs == 1 ? numel(ec->v) : ec->pos == 0 ? ec->v->rows
                                                              : ec->v->cols, out);
     case N_ALL:
         return e_fail(ev, n, 0, "':' alone is only allowed as an index, as in M(:, 1)");
@@ -1981,7 +1194,7 @@ static int eval(Ev *ev, const Node *n, const EndCtx *ec, ExVal *out)
         ExVal a;
         if (eval(ev, n->kid[0], ec, &a))
             return -1;
-        int rc = transpose(ev->err, n->line, n->col, &a, out);
+        int rc = exi_transpose(ev->err, n->line, n->col, &a, out);
         ex_free(&a);
         return rc;
     }
@@ -2001,7 +1214,7 @@ static int eval(Ev *ev, const Node *n, const EndCtx *ec, ExVal *out)
 static int resize(Ev *ev, const Node *at, ExVal *v, long r, long c)
 {
     ExVal nv;
-    if (val_new(ev->err, at->line, at->col, r, c, &nv))
+    if (exi_val_new(ev->err, at->line, at->col, r, c, &nv))
         return -1;
     for (long i = 0; i < r; i++)
         for (long j = 0; j < c; j++)
@@ -2033,7 +1246,7 @@ static int assign_indexed(Ev *ev, ExScope *s, const Node *lhs, const ExVal *rhs)
         goto done;
     /* a variable of this scope is changed in place (no copy per statement);
      * one of a parent scope is copied into this one */
-    own = scope_find(s, name);
+    own = exi_scope_find(s, name);
     if (own >= 0) {
         v = s->vals[own];
         s->vals[own] = EMPTY;
@@ -2049,13 +1262,13 @@ static int assign_indexed(Ev *ev, ExScope *s, const Node *lhs, const ExVal *rhs)
         }
         if (nr != 1 && nr != cnt) {
             e_fail(ev, lhs, 0, "cannot assign %s to %ld element%s of '%s'",
-                   dimstr(d, sizeof d, rhs), cnt, cnt == 1 ? "" : "s", name);
+                   exi_dimstr(d, sizeof d, rhs), cnt, cnt == 1 ? "" : "s", name);
             goto done;
         }
         if (!I.all && I.max > total) {
             if (v.rows > 1 && v.cols > 1) {
                 e_fail(ev, lhs->kid[0], 1, "index %ld out of range for '%s' (%s): a matrix cannot "
-                       "grow through a linear index", I.max, name, dimstr(d, sizeof d, &v));
+                       "grow through a linear index", I.max, name, exi_dimstr(d, sizeof d, &v));
                 goto done;
             }
             int col_vec = v.cols == 1 && v.rows > 1;
@@ -2077,7 +1290,7 @@ static int assign_indexed(Ev *ev, ExScope *s, const Node *lhs, const ExVal *rhs)
         }
         if (nr != 1 && nr != cnt) {
             e_fail(ev, lhs, 0, "cannot assign %s to %ldx%ld elements of '%s'",
-                   dimstr(d, sizeof d, rhs), ni, nj, name);
+                   exi_dimstr(d, sizeof d, rhs), ni, nj, name);
             goto done;
         }
         long r = I.all ? ni : I.max, c = J.all ? nj : J.max;
@@ -2092,7 +1305,7 @@ static int assign_indexed(Ev *ev, ExScope *s, const Node *lhs, const ExVal *rhs)
                 v.v[idx_at(&I, i) * v.cols + idx_at(&J, j)] =
                     nr == 1 ? rhs->v[0] : at_colmajor(rhs, j * ni + i);
     }
-    if (scope_put(s, name, &v)) {
+    if (exi_scope_put(s, name, &v)) {
         e_fail(ev, lhs, 0, "out of memory");
         goto done;
     }
@@ -2120,7 +1333,7 @@ int ex_eval(const ExScope *s, const char *text, ExVal *out, ExError *err)
     err->line = err->col = 0;
     *out = EMPTY;
     if (!text)
-        return set_err(err, 1, 1, "no expression");
+        return exi_set_err(err, 1, 1, "no expression");
     if (lex_all(text, &t, err))
         return -1;
     Parser P = { t, 0, text, err, NULL, 0, 0, 0 };
@@ -2128,7 +1341,7 @@ int ex_eval(const ExScope *s, const char *text, ExVal *out, ExError *err)
     while (CUR(&P)->k == T_NL)
         P.pos++;
     if (CUR(&P)->k == T_EOF) {
-        set_err(err, CUR(&P)->line, CUR(&P)->col, "empty expression");
+        exi_set_err(err, CUR(&P)->line, CUR(&P)->col, "empty expression");
         goto done;
     }
     Node *n = parse_expr(&P);
@@ -2163,7 +1376,7 @@ int ex_run(ExScope *s, const char *text, ExError *err)
     err->msg[0] = 0;
     err->line = err->col = 0;
     if (!s || !text)
-        return set_err(err, 1, 1, "no scope or no script");
+        return exi_set_err(err, 1, 1, "no scope or no script");
     if (lex_all(text, &t, err))
         return -1;
     Parser P = { t, 0, text, err, NULL, 0, 0, 0 };
@@ -2180,12 +1393,12 @@ int ex_run(ExScope *s, const char *text, ExError *err)
             for (size_t k = 0; k < sizeof keywords / sizeof keywords[0]; k++)
                 if ((size_t)t0->len == strlen(keywords[k]) &&
                     memcmp(text + t0->off, keywords[k], (size_t)t0->len) == 0) {
-                    set_err(err, t0->line, t0->col, "'%s' statements are not supported: "
-                            "expected 'name = expression'", keywords[k]);
+                    exi_set_err(err, t0->line, t0->col, "'%s' statements are not supported: "
+                                "expected 'name = expression'", keywords[k]);
                     goto done;
                 }
         if (t0->k != T_NAME) {
-            set_err(err, t0->line, t0->col, "expected 'name = expression'");
+            exi_set_err(err, t0->line, t0->col, "expected 'name = expression'");
             goto done;
         }
         P.pos++;
@@ -2195,7 +1408,7 @@ int ex_run(ExScope *s, const char *text, ExError *err)
         if (CUR(&P)->k == T_LP && !parse_args(&P, lhs))
             goto done;
         if (CUR(&P)->k != T_ASSIGN) {
-            set_err(err, t0->line, t0->col, "expected 'name = expression'");
+            exi_set_err(err, t0->line, t0->col, "expected 'name = expression'");
             goto done;
         }
         P.pos++;
@@ -2214,9 +1427,9 @@ int ex_run(ExScope *s, const char *text, ExError *err)
             ex_free(&v);
             if (r)
                 goto done;
-        } else if (scope_put(s, lhs->name, &v)) {
+        } else if (exi_scope_put(s, lhs->name, &v)) {
             ex_free(&v);
-            set_err(err, t0->line, t0->col, "out of memory");
+            exi_set_err(err, t0->line, t0->col, "out of memory");
             goto done;
         }
         arena_free(&P.A);   /* each statement's tree is done with */
