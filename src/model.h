@@ -108,6 +108,10 @@ void   model_free(Model *m);
 /* Re-sort after a network's input->output structure grew (a new topology). */
 int    model_resort(Model *m);
 
+/*---- sched.c ----*/
+int    sched_sort(Model *m, DiagList *d);   /* 0, or -1 naming an algebraic loop */
+void   sched_mark_rates(Model *m);          /* OutPort.rate_ok from .rate callbacks */
+
 /*---- sim.c ----*/
 
 typedef struct SimOpts {

@@ -1,0 +1,152 @@
+/* sched.c: the order of evaluation.  Blocks are sorted by direct
+ * feedthrough (a block comes after every block whose output it reads
+ * directly, and a physical block after the sources its probes depend on in
+ * the current topology); a loop of such dependencies is an algebraic loop.
+ * Also which outputs have known time derivatives (rates).
+ * SPDX-License-Identifier: MIT */
+#include <stdlib.h>
+#include <string.h>
+
+#include "model.h"
+#include "net.h"
+
+/* Edges: for each block, the blocks whose outputs it needs first. */
+typedef struct { int *adj; int *off; } Graph;
+
+static int add_dep(int **deps, int *nd, int *cap, int v)
+{
+    for (int k = 0; k < *nd; k++)
+        if ((*deps)[k] == v)
+            return 0;
+    if (*nd == *cap) {
+        *cap = *cap ? 2 * *cap : 8;
+        *deps = realloc(*deps, (size_t)*cap * sizeof **deps);
+    }
+    (*deps)[(*nd)++] = v;
+    return 1;
+}
+
+static void build_graph(Model *m, Graph *gr)
+{
+    int n = m->n_blk;
+    int **deps = calloc((size_t)n + 1, sizeof *deps);
+    int *nd = calloc((size_t)n + 1, sizeof *nd), *cap = calloc((size_t)n + 1, sizeof *cap);
+    for (int i = 0; i < n; i++) {
+        BlockCtx *b = &m->blk[i];
+        for (int k = 0; k < b->n_in; k++)
+            if (b->in[k].feedthrough && b->in[k].src_blk >= 0)
+                add_dep(&deps[i], &nd[i], &cap[i], b->in[k].src_blk);
+        if (b->net && b->n_probes && !(b->type->flags & BT_PROBE_STATIC)) {
+            Net *net = b->net;
+            for (int u = 1; u < net->nu; u++) {
+                int dep = 0;
+                for (int p = 0; p < b->n_probes && !dep; p++)
+                    dep = net_probe_depends(net, b->probe0 + p, u);
+                const InPort *in = &net->in_blk[u]->in[net->in_port[u]];
+                if (dep && in->src_blk >= 0)
+                    add_dep(&deps[i], &nd[i], &cap[i], in->src_blk);
+            }
+        }
+    }
+    gr->off = malloc((size_t)(n + 1) * sizeof *gr->off);
+    int tot = 0;
+    for (int i = 0; i < n; i++) {
+        gr->off[i] = tot;
+        tot += nd[i];
+    }
+    gr->off[n] = tot;
+    gr->adj = malloc((size_t)(tot + 1) * sizeof *gr->adj);
+    for (int i = 0; i < n; i++) {
+        memcpy(gr->adj + gr->off[i], deps[i], (size_t)nd[i] * sizeof(int));
+        free(deps[i]);
+    }
+    free(deps);
+    free(nd);
+    free(cap);
+}
+
+/* Depth-first order; a back edge is an algebraic loop: report the cycle. */
+int sched_sort(Model *m, DiagList *d)
+{
+    int n = m->n_blk;
+    Graph gr;
+    build_graph(m, &gr);
+    int *state = calloc((size_t)n + 1, sizeof *state);    /* 0 new, 1 open, 2 done */
+    int *stack = malloc((size_t)(n + 1) * sizeof *stack);
+    int *edge = malloc((size_t)(n + 1) * sizeof *edge);
+    free(m->sched);
+    m->sched = malloc((size_t)(n + 1) * sizeof *m->sched);
+    m->n_sched = 0;
+    int rc = 0;
+    for (int root = 0; root < n && rc == 0; root++) {
+        if (state[root])
+            continue;
+        int sp = 0;
+        stack[sp] = root;
+        edge[sp] = gr.off[root];
+        state[root] = 1;
+        while (sp >= 0 && rc == 0) {
+            int v = stack[sp];
+            if (edge[sp] < gr.off[v + 1]) {
+                int w = gr.adj[edge[sp]++];
+                if (state[w] == 0) {
+                    state[w] = 1;
+                    stack[++sp] = w;
+                    edge[sp] = gr.off[w];
+                } else if (state[w] == 1) {
+                    /* the loop is the stack from w up to v */
+                    char msg[4096];
+                    int len = 0, start = sp;
+                    while (start > 0 && stack[start] != w)
+                        start--;
+                    /* stack[k+1] feeds stack[k]: print in the direction of the signals */
+                    for (int k = sp; k >= start && len < (int)sizeof msg - 300; k--)
+                        len += snprintf(msg + len, sizeof msg - (size_t)len, "'%s' -> ", m->blk[stack[k]].path);
+                    snprintf(msg + len, sizeof msg - (size_t)len, "'%s'", m->blk[stack[sp]].path);
+                    diag_err(d, m->file, 0, 0, "algebraic loop: %s", msg);
+                    diag_hint(d, "every block on the loop passes its input straight to its output; "
+                                 "break it with a block that has state (Integrator, Unit Delay, Transfer Function)");
+                    rc = -1;
+                }
+            } else {
+                state[v] = 2;
+                m->blk[v].order = m->n_sched;
+                m->sched[m->n_sched++] = v;
+                sp--;
+            }
+        }
+    }
+    free(state);
+    free(stack);
+    free(edge);
+    free(gr.adj);
+    free(gr.off);
+    return rc;
+}
+
+int model_resort(Model *m) { return sched_sort(m, m->diag); }
+
+/*---- rates ----*/
+
+/* An output's rate is known when its block has a .rate callback and every
+ * input it reads has a known rate; a fixed point over the graph. */
+void sched_mark_rates(Model *m)
+{
+    for (int changed = 1; changed;) {
+        changed = 0;
+        for (int i = 0; i < m->n_blk; i++) {
+            BlockCtx *b = &m->blk[i];
+            if (!b->type->rate || (b->type->flags & BT_PHYSICAL))
+                continue;
+            int ok = 1;
+            for (int k = 0; k < b->n_in; k++)
+                ok &= b->in[k].src_blk >= 0 && m->blk[b->in[k].src_blk].out[b->in[k].src_port].rate_ok;
+            for (int k = 0; k < b->n_out; k++)
+                if (ok && !b->out[k].rate_ok) {
+                    b->out[k].rate_ok = 1;
+                    changed = 1;
+                }
+        }
+    }
+}
+
