@@ -57,7 +57,8 @@ static void build_graph(Model *m, Graph *gr)
     gr->off[n] = tot;
     gr->adj = malloc((size_t)(tot + 1) * sizeof *gr->adj);
     for (int i = 0; i < n; i++) {
-        memcpy(gr->adj + gr->off[i], deps[i], (size_t)nd[i] * sizeof(int));
+        if (nd[i])
+            memcpy(gr->adj + gr->off[i], deps[i], (size_t)nd[i] * sizeof(int));
         free(deps[i]);
     }
     free(deps);

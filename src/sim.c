@@ -49,16 +49,17 @@ typedef struct Run {
 
 /*---- evaluation ----*/
 
+/* Outputs in schedule order; where a network uses input rates, each
+ * block's rates right after its outputs, so that probes downstream read
+ * rates of this evaluation. */
 static void eval_outputs(Model *m)
 {
-    for (int k = 0; k < m->n_sched; k++)
-        blk_eval_outputs(m, &m->blk[m->sched[k]]);
-    if (m->need_rates)
-        for (int k = 0; k < m->n_sched; k++) {
-            BlockCtx *b = &m->blk[m->sched[k]];
-            if (b->type->rate)
-                b->type->rate(b);
-        }
+    for (int k = 0; k < m->n_sched; k++) {
+        BlockCtx *b = &m->blk[m->sched[k]];
+        blk_eval_outputs(m, b);
+        if (m->need_rates && b->type->rate)
+            b->type->rate(b);
+    }
 }
 
 static void eval_derivs(Model *m)
@@ -274,7 +275,10 @@ static int integ_create(Run *r, double t0)
         y[0] = 0;
     double rtol = m->sim.reltol;
     double atol = m->sim.abstol == m->sim.abstol && m->sim.abstol > 0 ? m->sim.abstol : 1e-3 * rtol;
-    double hmax = m->sim.max_step == m->sim.max_step && m->sim.max_step > 0 ? m->sim.max_step : 0;
+    /* Simulink's default: a fiftieth of the run, so that zero crossings of
+     * inputs are not stepped over where no state limits the step. */
+    double hmax = m->sim.max_step == m->sim.max_step && m->sim.max_step > 0 ? m->sim.max_step
+                                                                           : (r->stop - t0) / 50;
     int ok = 1;
     if (r->bdf) {
         r->mem = CVodeCreate(CV_BDF, r->ctx);
@@ -283,7 +287,7 @@ static int integ_create(Run *r, double t0)
         r->LS = SUNLinSol_Dense(r->y, r->A, r->ctx);
         ok = ok && CVodeSetLinearSolver(r->mem, r->LS, r->A) == 0 && CVodeSetUserData(r->mem, m) == 0 &&
              CVodeSetMaxNumSteps(r->mem, 1000000) == 0;
-        if (ok && hmax)
+        if (ok)
             ok = CVodeSetMaxStep(r->mem, hmax) == 0;
         if (ok && r->nzc)
             ok = CVodeRootInit(r->mem, r->nzc, roots) == 0 && CVodeSetNoInactiveRootWarn(r->mem) == 0;
@@ -292,7 +296,7 @@ static int integ_create(Run *r, double t0)
         ok = r->mem && ERKStepSetTableNum(r->mem, ARKODE_DORMAND_PRINCE_7_4_5) == 0 &&
              ERKStepSStolerances(r->mem, rtol, atol) == 0 && ERKStepSetUserData(r->mem, m) == 0 &&
              ERKStepSetMaxNumSteps(r->mem, 1000000) == 0;
-        if (ok && hmax)
+        if (ok)
             ok = ERKStepSetMaxStep(r->mem, hmax) == 0;
         if (ok && r->nzc)
             ok = ERKStepRootInit(r->mem, r->nzc, roots) == 0 && ERKStepSetNoInactiveRootWarn(r->mem) == 0;

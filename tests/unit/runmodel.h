@@ -39,9 +39,7 @@ static Model *rm_run(const char *path, const char *const *sets, double stop, Dia
     }
     for (int k = 0; k < ns; k++)
         free(copies[k]);
-    if (!m)
-        dgm_free(dg);
-    return m;      /* model_free also frees its Diagram */
+    return m;      /* the model owns its Diagram: model_compile and model_free free it */
 }
 
 static void rm_free(Model *m) { if (m) model_free(m); }
