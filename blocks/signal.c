@@ -102,7 +102,7 @@ static int ew_check(BlockCtx *c, int n_in, const int *pidx, const char *const *p
     return w;
 }
 
-/* Checks that the output got the element-wise width; -1 after an error. */
+/* Setup of a stateless element-wise block: its operands' widths agree. */
 static int ew_setup(BlockCtx *c, int n_in, const int *pidx, const char *const *pname, int np)
 {
     return ew_check(c, n_in, pidx, pname, np) < 0 ? -1 : 0;
@@ -1218,8 +1218,8 @@ static const ParamSpec tf_par[] = {
     { .name = "den", .kind = PK_EXPR, .deflt = "[1 1]", .shape = PS_VECTOR, .lo = NAN, .hi = NAN,
       .unit = "", .help = "denominator coefficients in descending powers of s (s^2+2s+1: [1 2 1])" },
     { .name = "x0", .kind = PK_EXPR, .deflt = "0", .shape = PS_VECTOR, .lo = NAN, .hi = NAN,
-      .unit = "", .help = "initial states in controllable canonical form: scalar, one per state, "
-      "or one per state and input element" },
+      .unit = "", .help = "initial states in controllable canonical form (highest derivative "
+      "first): scalar, one per state, or one per state for each input element in turn" },
 };
 _Static_assert(COUNT(tf_par) == TF_NP, "TransferFunction parameter table");
 
@@ -1281,9 +1281,11 @@ static int tf_setup(BlockCtx *c)
     if (w < 0)
         return -1;
     TfP p = tf_get(c);
-    blk_pv(c, TF_X0, &n0);
-    if (p.n == 0 && blk_pgiven(c, TF_X0) && n0 > 0)
-        return blk_perror(c, TF_X0, "a transfer function of order 0 has no states");
+    const double *x0 = blk_pv(c, TF_X0, &n0);
+    for (int i = 0; p.n == 0 && i < n0; i++)
+        if (x0[i] != 0)
+            return blk_perror(c, TF_X0, "a transfer function of order 0 has no states to start "
+                              "at %g", x0[i]);
     if (p.n > 0 && n0 != 1 && n0 != p.n && n0 != p.n * w)
         return blk_perror(c, TF_X0, "has %d elements; give 1, %d (one per state) or %d (one per "
                           "state and input element)", n0, p.n, p.n * w);
@@ -1380,11 +1382,11 @@ static const ParamSpec scope_par[] = {
       .hi = NAN, .unit = "", .help = "per plot: names of the traces of a vector input, or null "
       "([[\"a\", \"b\"], null])" },
     { .name = "ymin", .kind = PK_EXPR, .deflt = "[]", .shape = PS_ANY, .lo = NAN, .hi = NAN,
-      .unit = "", .help = "lower end of each plot's y axis (scalar or one per plot); NaN: "
-      "automatic" },
+      .unit = "", .help = "lower end of each plot's y axis (scalar or one per plot); [] or a "
+      "NaN/null element: automatic" },
     { .name = "ymax", .kind = PK_EXPR, .deflt = "[]", .shape = PS_ANY, .lo = NAN, .hi = NAN,
-      .unit = "", .help = "upper end of each plot's y axis (scalar or one per plot); NaN: "
-      "automatic" },
+      .unit = "", .help = "upper end of each plot's y axis (scalar or one per plot); [] or a "
+      "NaN/null element: automatic" },
 };
 _Static_assert(COUNT(scope_par) == SCOPE_NP, "Scope parameter table");
 

@@ -110,16 +110,11 @@ static void step_widths(BlockCtx *c)
     blk_set_out_width(c, 0, nb > na ? nb : na);
 }
 
-/* mode[0]: 1 once the step has happened. */
+/* mode[0]: 1 once the step has happened (set by the event at the start and
+ * at the step time). */
 static int step_setup(BlockCtx *c)
 {
     blk_set_nmode(c, 1);
-    return 0;
-}
-
-static int step_init(BlockCtx *c)
-{
-    blk_mode(c)[0] = blk_t(c) >= blk_p(c, STEP_TIME);
     return 0;
 }
 
@@ -151,12 +146,13 @@ static double step_next(BlockCtx *c)
 static const BlockType step = {
     .name = "Step", .family = "sources", .help = "step from 'before' to 'after' at 'time'",
     .out = out1, .n_out = 1, .params = step_par, .n_params = STEP_NP,
-    .ports = step_ports, .widths = step_widths, .setup = step_setup, .init = step_init,
+    .ports = step_ports, .widths = step_widths, .setup = step_setup,
     .output = step_output, .event = step_event, .next_event = step_next, .rate = zero_rate,
 };
 
 /*---- Ramp: y = x0 + slope * max(0, t - start) ----*/
 
+/* mode[0]: 1 once the ramp has started (the corner is an event). */
 enum { RAMP_SLOPE, RAMP_START, RAMP_X0, RAMP_NP };
 static const ParamSpec ramp_par[] = {
     { .name = "slope", .kind = PK_EXPR, .deflt = "1", .shape = PS_VECTOR, .lo = NAN, .hi = NAN,
@@ -182,13 +178,6 @@ static void ramp_widths(BlockCtx *c)
     blk_pv(c, RAMP_SLOPE, &ns);
     blk_pv(c, RAMP_X0, &nx);
     blk_set_out_width(c, 0, ns > nx ? ns : nx);
-}
-
-/* mode[0]: 1 once the ramp has started (the corner is an event). */
-static int ramp_init(BlockCtx *c)
-{
-    blk_mode(c)[0] = blk_t(c) >= blk_p(c, RAMP_START);
-    return 0;
 }
 
 static void ramp_output(BlockCtx *c)
@@ -231,7 +220,7 @@ static int ramp_rate(BlockCtx *c)
 static const BlockType ramp = {
     .name = "Ramp", .family = "sources", .help = "ramp of 'slope' starting at 'start' from 'x0'",
     .out = out1, .n_out = 1, .params = ramp_par, .n_params = RAMP_NP,
-    .ports = ramp_ports, .widths = ramp_widths, .setup = step_setup, .init = ramp_init,
+    .ports = ramp_ports, .widths = ramp_widths, .setup = step_setup,
     .output = ramp_output, .event = ramp_event, .next_event = ramp_next, .rate = ramp_rate,
 };
 

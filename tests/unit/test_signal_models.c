@@ -3,7 +3,8 @@
  * first-order transfer function's step response, discrete integrators at
  * their hits, a limited integrator's hit and release times, a comparator
  * driving a switch (switching located to 1e-9 s), vector widths through
- * Mux/Demux/Sum/Gain/Product, a vector integrator; the engine's algebraic-loop
+ * Mux/Demux/Sum/Gain/Product, a vector integrator, output rates feeding a
+ * physical source; the engine's algebraic-loop
  * and chattering errors; and the errors a user can reach with these blocks
  * (message fragments and positions).  Run from the repository root.
  * SPDX-License-Identifier: MIT */
@@ -106,16 +107,17 @@ static void test_sine_integral(void)
     rm_free(m);
 }
 
-/* 2/(0.5 s + 1) and (s + 3)/(s + 1) after a unit step at t = 0.5. */
+/* 2/(0.5 s + 1), (s + 3)/(s + 1) and 4/2 after a unit step at t = 0.5. */
 static void test_tf_step(void)
 {
     Model *m = run(EX "tf_step.json");
     if (!m)
         return;
-    Col y = col(m, "y"), z = col(m, "z");
-    double ey = 0, ez = 0;
+    Col u = col(m, "u"), y = col(m, "y"), z = col(m, "z"), g = col(m, "g");
+    double ey = 0, ez = 0, eg = 0;
     for (size_t i = 0; i < y.n; i++) {
         double t = y.t[i];
+        eg = fmax(eg, fabs(g.y[i] - 2 * u.y[i]));     /* the static 4/2, sample by sample */
         if (t < 0.5 - 1e-12) {
             ey = fmax(ey, fabs(y.y[i]));
             ez = fmax(ez, fabs(z.y[i]));
@@ -126,13 +128,16 @@ static void test_tf_step(void)
     }
     CHECK_NEAR(ey, 0, 1e-6);
     CHECK_NEAR(ez, 0, 1e-6);
+    CHECK_NEAR(eg, 0, 0);
     /* the step is hit exactly; the lead-lag passes it straight through */
     size_t k = 0;
     CHECK_NEAR(first_eq(&z, 0, 1, &k), 0.5, 1e-12);
     CHECK(k > 0 && z.y[k - 1] == 0 && z.t[k - 1] == z.t[k]);
     CHECK_NEAR(rm_final(m, "Scope", "y"), 2 * (1 - exp(-7)), 1e-6);
+    col_free(&u);
     col_free(&y);
     col_free(&z);
+    col_free(&g);
     rm_free(m);
 }
 
@@ -267,7 +272,8 @@ static void test_vector_widths(void)
         { "gain[1]", 1 }, { "gain[2]", 20 }, { "gain[3]", 300 },
         { "diff:a", 19 }, { "diff:b", 299 }, { "total", 320 }, { "neg", -320 },
         { "ratio[1]", 20 }, { "ratio[2]", 300 }, { "prod", 6000 },
-        { "typed[1]", 1 }, { "typed[2]", 2 }, { "typed[3]", 3 },
+        { "typed[1]", 1 }, { "typed[2]", 2 }, { "typed[3]", 3 }, { "inv", 1.0 / 6000 },
+        { "count[1]", 2 }, { "count[2]", 22 }, { "count[3]", 303 },
     };
     for (int k = 0; k < COUNT(ex); k++) {
         double v = rm_final(m, "Scope", ex[k].col);
@@ -298,16 +304,49 @@ static void test_vector_integrator(void)
     rm_free(m);
 }
 
+/* A voltage source across a 1 F capacitor: the current is dv/dt, which the
+ * network takes from the output rates of Sine, Ramp, Clock, Constant, Mux,
+ * Gain, Demux, Product, Integrator, TransferFunction and Sum. */
+static void test_source_rates(void)
+{
+    Model *m = run(EX "source_rates.json");
+    if (!m)
+        return;
+    Col v = col(m, "v"), i = col(m, "i");
+    double ev = 0, ei = 0;
+    for (size_t k = 0; k < v.n; k++) {
+        double t = v.t[k], s = sin(2 * t), r = 1 + 3 * t;
+        ev = fmax(ev, fabs(v.y[k] - (s * r + 4 - t + t * t / 2 + t - 1 + exp(-t))));
+        ei = fmax(ei, fabs(i.y[k] - (2 * cos(2 * t) * r + 3 * s - 1 + t + 1 - exp(-t))));
+    }
+    CHECK_NEAR(ev, 0, 1e-7);
+    CHECK_NEAR(ei, 0, 1e-6);
+    col_free(&v);
+    col_free(&i);
+    rm_free(m);
+}
+
 /*---- the engine's errors on example models ----*/
+
+/* Read, compile and run a model that must fail; 1 if it did.  Not rm_run:
+ * model_compile owns the Diagram and frees it on failure, which rm_run then
+ * frees again. */
+static int must_fail(const char *path, DiagList *d)
+{
+    Diagram *dg = dgm_read(path, d);
+    Model *m = dg ? model_compile(dg, NULL, 0, d) : NULL;
+    SimOpts o = { .stop = NAN, .progress = 0 };
+    int rc = m ? sim_run(m, &o) : -1;
+    rm_free(m);
+    return rc != 0;
+}
 
 static const char *run_fail(const char *path, RmCapture *cap)
 {
     rm_capture_begin(cap);
-    Model *m = rm_run(path, NULL, NAN, &cap->d);
+    CHECK(must_fail(path, &cap->d));
     const char *msg = rm_capture_end(cap);
-    CHECK(m == NULL);
     CHECK(cap->d.n_err > 0);
-    rm_free(m);
     return msg;
 }
 
@@ -348,13 +387,12 @@ static const char *fails(const char *json)
     fclose(f);
     RmCapture cap;
     rm_capture_begin(&cap);
-    Model *m = rm_run(path, NULL, NAN, &cap.d);
+    int failed = must_fail(path, &cap.d);
     snprintf(out, sizeof out, "%s", rm_capture_end(&cap));
-    CHECK(m == NULL);
+    CHECK(failed);
     CHECK(cap.d.n_err > 0);
-    if (m)
+    if (!failed)
         fprintf(stderr, "model ran but should have failed:\n%s\n", json);
-    rm_free(m);
     free(cap.buf);
     remove(path);
     return out;
@@ -515,6 +553,45 @@ static void test_user_errors(void)
 
     j = HEAD "    { \"type\": \"Constant\", \"name\": \"C\", \"value\": [] }\n  ] }\n";
     CHECK_HAS(fails(j), "parameter 'value'");
+
+    j = HEAD
+        "    { \"type\": \"Constant\", \"name\": \"A\", \"value\": 1 },\n"
+        "    { \"type\": \"Gain\", \"name\": \"G\", \"K\": [] }\n"
+        "  ],\n  \"signals\": [ { \"from\": \"A\", \"to\": \"G\" } ] }\n";
+    CHECK_HAS(fails(j), "parameter 'K': must not be empty");
+
+    j = HEAD
+        "    { \"type\": \"Constant\", \"name\": \"A\", \"value\": [1, 2, 3] },\n"
+        "    { \"type\": \"UnitDelay\", \"name\": \"U\", \"Ts\": 0.1, \"x0\": [1, 2] }\n"
+        "  ],\n  \"signals\": [ { \"from\": \"A\", \"to\": \"U\" } ] }\n";
+    CHECK_HAS(fails(j), "parameter 'x0': has 2 elements but the input has width 3");
+
+    j = HEAD
+        "    { \"type\": \"Constant\", \"name\": \"A\", \"value\": 1 },\n"
+        "    { \"type\": \"TransferFunction\", \"name\": \"H\", \"num\": 3, \"den\": 2, \"x0\": 1 }\n"
+        "  ],\n  \"signals\": [ { \"from\": \"A\", \"to\": \"H\" } ] }\n";
+    CHECK_HAS(fails(j), "parameter 'x0': a transfer function of order 0 has no states");
+
+    j = HEAD "    { \"type\": \"TransferFunction\", \"name\": \"H\", \"den\": \"[1 inf]\" }\n  ] }\n";
+    CHECK_HAS(fails(j), "parameter 'den': element 2 is not finite");
+
+    j = HEAD "    { \"type\": \"Sum\", \"name\": \"S\", \"signs\": \"1001\" }\n  ] }\n";
+    CHECK_HAS(fails(j), "parameter 'signs': 1001 inputs is too many");
+
+    j = HEAD "    { \"type\": \"Mux\", \"name\": \"M\", \"width\": 5000 }\n  ] }\n";
+    CHECK_HAS(fails(j), "parameter 'width': 5000 ports is too many");
+
+    j = HEAD "    { \"type\": \"Saturation\", \"name\": \"L\", \"upper\": [1, 2], \"lower\": [0, 0, 0] }\n  ] }\n";
+    CHECK_HAS(fails(j), "parameter 'lower': has 3 elements but 'upper' has 2");
+
+    j = HEAD "    { \"type\": \"Integrator\", \"name\": \"I\", \"x0\": [0, 0], \"upper\": [1, 1, 1] }\n  ] }\n";
+    CHECK_HAS(fails(j), "parameter 'x0': has 2 elements but the limits have 3");
+
+    j = HEAD "    { \"type\": \"Scope\", \"name\": \"Sc\", \"inputs\": [] }\n  ] }\n";
+    CHECK_HAS(fails(j), "parameter 'inputs': give at least one plot label");
+
+    j = HEAD "    { \"type\": \"Scope\", \"name\": \"Sc\", \"inputs\": [\"a\"], \"traces\": [[\"x\", \"x\"]] }\n  ] }\n";
+    CHECK_HAS(fails(j), "plot 'a': trace name 'x' appears twice");
 }
 
 int main(void)
@@ -532,6 +609,7 @@ int main(void)
     test_nonlinear();
     test_vector_widths();
     test_vector_integrator();
+    test_source_rates();
     test_engine_errors();
     test_user_errors();
     rmdir(tmpdir);
