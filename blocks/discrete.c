@@ -77,15 +77,6 @@ static void fill_x0(BlockCtx *c, int ix0, int blocks)
             d[j * w + i] = el(x0, n, i);
 }
 
-/* Piecewise-constant outputs: no motion between hits. */
-static int zero_rate(BlockCtx *c)
-{
-    double *r = blk_out_rate(c, 0);
-    for (int i = 0, w = blk_out_width(c, 0); i < w; i++)
-        r[i] = 0;
-    return 0;
-}
-
 static const PortSpec port1[] = { { "1", 0 } };
 
 #define TS_SPEC(what) { .name = "Ts", .kind = PK_EXPR, .deflt = NULL, .shape = PS_VECTOR, \
@@ -142,7 +133,7 @@ static const BlockType zoh = {
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
     .params = zoh_par, .n_params = ZOH_NP, .flags = BT_FEEDTHROUGH,
     .ports = zoh_ports, .widths = zoh_widths, .setup = zoh_setup, .init = zoh_init,
-    .output = zoh_output, .update = zoh_update, .rate = zero_rate,
+    .output = zoh_output, .update = zoh_update,
 };
 
 /*==== UnitDelay: y[k] = u[k-1] ====*/
@@ -195,7 +186,7 @@ static const BlockType unit_delay = {
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
     .params = ud_par, .n_params = UD_NP,
     .ports = ud_ports, .widths = ud_widths, .setup = ud_setup, .init = ud_init,
-    .output = ud_output, .update = ud_update, .rate = zero_rate,
+    .output = ud_output, .update = ud_update,
 };
 
 /*==== DiscreteIntegrator ====*/
@@ -286,7 +277,7 @@ static const BlockType discrete_integrator = {
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
     .params = di_par, .n_params = DI_NP, .flags = BT_FEEDTHROUGH,
     .ports = di_ports, .widths = di_widths, .setup = di_setup, .init = di_init,
-    .output = di_output, .update = di_update, .rate = zero_rate,
+    .output = di_output, .update = di_update,
 };
 
 const BlockType *const discrete_blocks[] = { &zoh, &unit_delay, &discrete_integrator, NULL };

@@ -21,12 +21,26 @@ static int joint(NetBuild *nb, int in, double k, double k0)
     return nb_con(nb, 2, term, coef, in, k, k0);
 }
 
-/* Parameter bounds are inclusive; these elements need strictly positive values. */
+/* Parameter bounds are inclusive; these values must be > 0 and finite. */
 static int need_positive(BlockCtx *c, int idx, const char *what)
 {
     double v = blk_p(c, idx);
-    if (!(v > 0.0))
-        return blk_perror(c, idx, "%s must be > 0 (got %g)", what, v);
+    if (!(v > 0.0) || !isfinite(v))
+        return blk_perror(c, idx, "%s must be > 0 and finite (got %g)", what, v);
+    return 0;
+}
+
+static int need_finite(BlockCtx *c, int idx)
+{
+    double v = blk_p(c, idx);
+    return isfinite(v) ? 0 : blk_perror(c, idx, "must be finite (got %g)", v);
+}
+
+/* Switch and diode: one mode (0 open / off, 1 closed / on), one zero crossing. */
+static int switching_setup(BlockCtx *c)
+{
+    blk_set_nmode(c, 1);
+    blk_set_nzc(c, 1);
     return 0;
 }
 
@@ -63,7 +77,10 @@ static const ParamSpec inductor_params[] = {
     { "i0", PK_EXPR, "0", PS_SCALAR, NAN, NAN, "A", "initial current p->n", NULL },
 };
 
-static int inductor_ports(BlockCtx *c) { return need_positive(c, 0, "the inductance"); }
+static int inductor_ports(BlockCtx *c)
+{
+    return need_positive(c, 0, "the inductance") || need_finite(c, 1) ? -1 : 0;
+}
 
 static int inductor_stamp(BlockCtx *c, NetBuild *nb)
 {
@@ -87,7 +104,10 @@ static const ParamSpec capacitor_params[] = {
     { "v0", PK_EXPR, "0", PS_SCALAR, NAN, NAN, "V", "initial voltage vp - vn", NULL },
 };
 
-static int capacitor_ports(BlockCtx *c) { return need_positive(c, 0, "the capacitance"); }
+static int capacitor_ports(BlockCtx *c)
+{
+    return need_positive(c, 0, "the capacitance") || need_finite(c, 1) ? -1 : 0;
+}
 
 static int capacitor_stamp(BlockCtx *c, NetBuild *nb)
 {
@@ -110,6 +130,8 @@ static const ParamSpec dcv_params[] = {
     { "V", PK_EXPR, NULL, PS_SCALAR, NAN, NAN, "V", "voltage vp - vn", NULL },
 };
 
+static int dcv_ports(BlockCtx *c) { return need_finite(c, 0); }
+
 static int dcv_stamp(BlockCtx *c, NetBuild *nb)
 {
     joint(nb, -1, 0.0, blk_p(c, 0));
@@ -122,7 +144,7 @@ static const BlockType dc_voltage_source = {
     .phys = pn_ports, .n_phys = COUNT(pn_ports),
     .params = dcv_params, .n_params = COUNT(dcv_params),
     .flags = BT_PHYSICAL,
-    .stamp = dcv_stamp,
+    .ports = dcv_ports, .stamp = dcv_stamp,
 };
 
 static const PortSpec v_in[] = { { "v", 1 } };
@@ -222,13 +244,6 @@ static const BlockType ammeter = {
 
 static const PortSpec gate_in[] = { { "g", 1 } };
 
-static int switch_setup(BlockCtx *c)
-{
-    blk_set_nmode(c, 1);
-    blk_set_nzc(c, 1);
-    return 0;
-}
-
 static int switch_stamp(BlockCtx *c, NetBuild *nb)
 {
     if (blk_mode(c)[0])
@@ -236,21 +251,25 @@ static int switch_stamp(BlockCtx *c, NetBuild *nb)
     return 0;
 }
 
-/* The gate's sign changes are events; a piecewise-constant gate changes at
- * other blocks' events, where the engine runs every event callback. */
-static void switch_zc(BlockCtx *c, double *g) { g[0] = blk_in(c, 0)[0]; }
+/* Closed, the gate's sign changes are events (it passes through zero);
+ * open, its leaving zero is: |g| rising through a tiny level, which also
+ * catches a gate that starts exactly at zero and moves away (a root there
+ * would not be reported).  A piecewise-constant gate changes at other
+ * blocks' events, where the engine runs every event callback. */
+#define GATE_EPS 1e-12
+
+static void switch_zc(BlockCtx *c, double *g)
+{
+    double u = blk_in(c, 0)[0];
+    g[0] = blk_mode(c)[0] ? u : fabs(u) - GATE_EPS;
+}
 
 static int switch_event(BlockCtx *c)
 {
-    double g = blk_in(c, 0)[0];
-    int closed = g != 0.0;
-    if (!closed) {
-        /* A continuous gate that merely passes through zero at this instant
-         * is nonzero on both sides: the switch stays closed. */
-        const double *r = blk_in_rate(c, 0);
-        if (r && r[0] != 0.0 && blk_mode(c)[0])
-            closed = 1;
-    }
+    /* A continuous gate that is zero only at this instant (passing through
+     * zero, or leaving it) is nonzero right after: the switch is closed. */
+    const double *r = blk_in_rate(c, 0);
+    int closed = blk_in(c, 0)[0] != 0.0 || (r && r[0] != 0.0);
     if (closed == blk_mode(c)[0])
         return 0;
     blk_mode(c)[0] = closed;
@@ -263,7 +282,7 @@ static const BlockType ideal_switch = {
     .in = gate_in, .n_in = COUNT(gate_in),
     .phys = pn_ports, .n_phys = COUNT(pn_ports),
     .flags = BT_PHYSICAL,
-    .setup = switch_setup, .zc = switch_zc, .event = switch_event,
+    .setup = switching_setup, .zc = switch_zc, .event = switch_event,
     .stamp = switch_stamp,
 };
 
@@ -282,11 +301,9 @@ static const ParamSpec diode_params[] = {
     { "Ron", PK_EXPR, "0", PS_SCALAR, 0.0, NAN, "Ohm", "on-resistance (0: ideal)", NULL },
 };
 
-static int diode_setup(BlockCtx *c)
+static int diode_ports(BlockCtx *c)
 {
-    blk_set_nmode(c, 1);
-    blk_set_nzc(c, 1);
-    return 0;
+    return need_finite(c, DP_VF) || need_finite(c, DP_RON) ? -1 : 0;
 }
 
 static int diode_stamp(BlockCtx *c, NetBuild *nb)
@@ -313,34 +330,51 @@ static int diode_stamp(BlockCtx *c, NetBuild *nb)
     return 0;
 }
 
-static void diode_zc(BlockCtx *c, double *g)
+/* Tolerances of the switching conditions: a voltage within tol_v of the
+ * threshold, or a current within tol_i of zero, sits on it.  The voltage's
+ * is round-off relative to the node voltages; the absolute parts are far
+ * below anything a circuit resolves (PLECS's turn-on threshold is 1 mV). */
+#define DIODE_V_REL 1e-10
+#define DIODE_V_ABS 1e-12   /* V */
+#define DIODE_I_ABS 1e-12   /* A */
+
+static double diode_tol_v(const BlockCtx *c)
 {
-    g[0] = blk_probe(c, blk_mode(c)[0] ? D_CURRENT : D_MARGIN);
+    return DIODE_V_REL * (fabs(blk_probe(c, D_EP)) + fabs(blk_probe(c, D_EN)) + blk_p(c, DP_VF)) +
+           DIODE_V_ABS;
 }
 
-/* Decide the mode at an event instant.  A value within its tolerance of the
- * threshold sits on it; then only its rate decides, and only on the first
- * pass of the instant: later passes flip only conditions strictly past the
- * threshold, so a diode that just turned off with its voltage leaving zero
- * tangentially (the rectifier's turn-off) is not turned on again.
- * Tolerances: round-off relative to the node voltages, plus what the value
- * moves within a time window far below the integrator's root location. */
+/* Offset by twice the tolerance: at a located crossing the condition is
+ * strictly past it, and a condition left sitting on its threshold after an
+ * event is strictly on the near side when the integrator restarts. */
+static void diode_zc(BlockCtx *c, double *g)
+{
+    if (blk_mode(c)[0])
+        g[0] = blk_probe(c, D_CURRENT) + 2 * DIODE_I_ABS;
+    else
+        g[0] = blk_probe(c, D_MARGIN) - 2 * diode_tol_v(c);
+}
+
+/* Decide the mode at an event instant.  A condition past its tolerance
+ * flips the diode.  One sitting on its threshold flips it only on the first
+ * pass of the instant and only if moving the wrong way (its rate): later
+ * passes flip only conditions strictly past, so a diode that just turned
+ * off with its voltage leaving zero tangentially (the rectifier's turn-off)
+ * is not turned on again.  The rates' tolerances add what the value moves
+ * in a time window far below the integrator's root location. */
 static int diode_event(BlockCtx *c)
 {
-    int on = blk_mode(c)[0], first = blk_event_pass(c) == 0;
+    int on = blk_mode(c)[0], first = blk_event_pass(c) == 0, flip;
     double tau = 1e-12 * (1.0 + fabs(blk_t(c)));
-    double ep = blk_probe(c, D_EP), en = blk_probe(c, D_EN);
-    double rp = blk_probe_rate(c, D_EP), rn = blk_probe_rate(c, D_EN);
-    int flip;
     if (!on) {
         double v = blk_probe(c, D_MARGIN), vr = blk_probe_rate(c, D_MARGIN);
-        double tv = 1e-10 * (fabs(ep) + fabs(en) + blk_p(c, DP_VF)) + 1e-13 + fabs(vr) * tau;
-        double tr = 1e-10 * (fabs(rp) + fabs(rn)) + 1e-13;
-        flip = v > tv || (first && v >= -tv && vr > tr);
+        double rp = blk_probe_rate(c, D_EP), rn = blk_probe_rate(c, D_EN);
+        double tv = diode_tol_v(c) + fabs(vr) * tau;
+        flip = v > tv || (first && v >= -tv && vr > DIODE_V_REL * (fabs(rp) + fabs(rn)) + DIODE_V_ABS);
     } else {
         double i = blk_probe(c, D_CURRENT), ir = blk_probe_rate(c, D_CURRENT);
-        double ti = 1e-13 + fabs(ir) * tau;
-        flip = i < -ti || (first && i <= ti && ir < -1e-13);
+        double ti = DIODE_I_ABS + fabs(ir) * tau;
+        flip = i < -ti || (first && i <= ti && ir < -DIODE_I_ABS);
     }
     if (!flip)
         return 0;
@@ -355,7 +389,7 @@ static const BlockType diode = {
     .phys = pn_ports, .n_phys = COUNT(pn_ports),
     .params = diode_params, .n_params = COUNT(diode_params),
     .flags = BT_PHYSICAL,
-    .setup = diode_setup, .zc = diode_zc, .event = diode_event,
+    .ports = diode_ports, .setup = switching_setup, .zc = diode_zc, .event = diode_event,
     .stamp = diode_stamp,
 };
 

@@ -206,7 +206,8 @@ int mech_friction_stamp(BlockCtx *c, NetBuild *nb)
     return 0;
 }
 
-static double brk_tol(const BlockCtx *c) { return SWITCH_REL * blk_p(c, 0); }
+/* with a floor, so that a zero breakaway's condition is never exactly zero */
+static double brk_tol(const BlockCtx *c) { return SWITCH_REL * blk_p(c, 0) + 1e-3 * FORCE_TOL; }
 
 void mech_friction_zc(BlockCtx *c, double *g)
 {

@@ -923,16 +923,6 @@ static int rel_event(BlockCtx *c)
     return changed;
 }
 
-static int zero_rate(BlockCtx *c)
-{
-    for (int k = 0; k < blk_n_out(c); k++) {
-        double *r = blk_out_rate(c, k);
-        for (int i = 0, w = blk_out_width(c, k); i < w; i++)
-            r[i] = 0;
-    }
-    return 0;
-}
-
 static const BlockType bt_relop = {
     .name = "RelationalOperator", .family = "signal",
     .help = "compares input 1 with input 2 (< <= == ~= >= >): 1 or 0, switching located "
@@ -940,7 +930,7 @@ static const BlockType bt_relop = {
     .in = ports2, .n_in = 2, .out = port1, .n_out = 1,
     .params = rel_par, .n_params = REL_NP,
     .widths = rel_widths, .setup = rel_setup, .output = rel_output, .zc = rel_zc,
-    .event = rel_event, .rate = zero_rate,
+    .event = rel_event,
 };
 
 /*==== Switch: y = u1 where the criterion on u2 holds, else u3 ====*/
@@ -1010,28 +1000,13 @@ static int sw_event(BlockCtx *c)
     return changed;
 }
 
-static int sw_rate(BlockCtx *c)
-{
-    const double *da = blk_in_rate(c, 0), *db = blk_in_rate(c, 2);
-    int wa = blk_in_width(c, 0), wb = blk_in_width(c, 2);
-    const int *m = blk_mode(c);
-    double *r = blk_out_rate(c, 0);
-    for (int i = 0, w = blk_out_width(c, 0); i < w; i++) {
-        const double *d = m[i] ? da : db;
-        if (!d)
-            return -1;
-        r[i] = el(d, m[i] ? wa : wb, i);
-    }
-    return 0;
-}
-
 static const BlockType bt_sw = {
     .name = "Switch", .family = "signal",
     .help = "passes input 1 where the criterion on input 2 holds, else input 3",
     .in = ports3, .n_in = 3, .out = port1, .n_out = 1,
     .params = sw_par, .n_params = SW_NP, .flags = BT_FEEDTHROUGH,
     .widths = sw_widths, .setup = sw_setup, .output = sw_output, .zc = sw_zc,
-    .event = sw_event, .rate = sw_rate,
+    .event = sw_event,
 };
 
 /*==== Integrator ====*/

@@ -143,11 +143,13 @@ static double step_next(BlockCtx *c)
     return !blk_mode(c)[0] && ts > blk_t(c) ? ts : INFINITY;
 }
 
+/* No .rate: the output jumps, and a network source that needs the rate of
+ * its input (a speed source on an inertia) must not meet an impulse. */
 static const BlockType step = {
     .name = "Step", .family = "sources", .help = "step from 'before' to 'after' at 'time'",
     .out = out1, .n_out = 1, .params = step_par, .n_params = STEP_NP,
     .ports = step_ports, .widths = step_widths, .setup = step_setup,
-    .output = step_output, .event = step_event, .next_event = step_next, .rate = zero_rate,
+    .output = step_output, .event = step_event, .next_event = step_next,
 };
 
 /*---- Ramp: y = x0 + slope * max(0, t - start) ----*/

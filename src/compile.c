@@ -776,15 +776,20 @@ static int resolve_phys(Cx *cx, const Diagram *g, const char *prefix, const char
     BlockCtx *b = &cx->m->blk[bi];
     if (strcmp(b->type->name, "Port") == 0)
         return cx->pkey0[bi];
-    int n = b->type->n_phys;
+    int n = b->type->n_phys, n_free = 0, only = -1;
+    for (int k = 0; k < n; k++)
+        if (b->phys_off[k] != 1) {
+            n_free++;
+            only = k;
+        }
     if (n == 0) {
         err_at(cx, g->file, at, "node: block '%s' (%s) has no physical ports", bname, b->type->name);
         return -1;
     }
     int p = -1;
     if (!port) {
-        if (n == 1)
-            p = 0;
+        if (n_free == 1)
+            p = only;     /* the one port not tied to the reference */
         else {
             err_at(cx, g->file, at, "node: block '%s' has %d physical ports; name one ('%s.%s' ...)",
                    bname, n, bname, b->type->phys[0].name);

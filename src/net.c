@@ -660,8 +660,8 @@ static const char *dom_word(Domain d)
     return d == DOM_ELEC ? "electrical" : d == DOM_ROT ? "rotational" : d == DOM_TRANS ? "translational" : "?";
 }
 
-/* Build one network from elements elem[0..ne) (model order). */
-/* gmap: model node id -> local node, -1 until numbered */
+/* One network of the elements elem[0..n_elem) (model order); gmap maps
+ * model node ids to local nodes, -1 until numbered. */
 static Net *net_new(Model *m, BlockCtx **elem, int n_elem, int id, int *gmap)
 {
     Net *n = xcalloc(1, sizeof *n);
@@ -892,9 +892,21 @@ int net_start(Model *m, DiagList *d)
         project(n, t, im->e, im->i, xs);
         read_inputs(n, im->u, NULL);
         full_state(n, t, xs, im->u, im->e, im->i);
-        warn_moved(n, im->e, im->i);
     }
     return rc;
+}
+
+void net_warn_start(Model *m)
+{
+    for (int k = 0; k < m->n_net; k++) {
+        Net *n = m->net[k];
+        Impl *im = n->impl;
+        if (!im->cur)
+            continue;
+        read_inputs(n, im->u, NULL);
+        full_state(n, im->cur, m->x + n->x_off, im->u, im->e, im->i);
+        warn_moved(n, im->e, im->i);
+    }
 }
 
 /*---- run time ----*/

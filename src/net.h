@@ -35,6 +35,11 @@ int  net_compile(Model *m, DiagList *d);
  * the elements' initial values (projected; warns when that moves them). */
 int  net_start(Model *m, DiagList *d);
 
+/* At the first instant, once inputs are known: warn about every initial
+ * value (speed, voltage, spring torque, current) that the network's rigid
+ * couplings or sources moved. */
+void net_warn_start(Model *m);
+
 /* Does probe p of network n depend directly on network input k (in the
  * current topology)?  Used to sort blocks. */
 int  net_probe_depends(const Net *n, int p, int k);

@@ -472,6 +472,8 @@ int sim_run(Model *m, const SimOpts *o)
     rc = process_instant(m);
     m->at_start = 0;
     if (rc == 0)
+        net_warn_start(m);
+    if (rc == 0)
         rc = record(m);
     r.last_rec = t0;
     if (rc == 0)
