@@ -29,6 +29,7 @@ typedef struct Run {
     Model      *m;
     SUNContext  ctx;
     N_Vector    y;
+    N_Vector    yi;         /* interpolated states for the recording          */
     int         bdf;
     void       *mem;
     SUNMatrix   A;
@@ -383,11 +384,9 @@ static int bisect(Run *r, double t0, const double *y0, double t1, const double *
     }
     if (!(worst > 1))
         return 0;
+    /* deeper calls use the rows after this depth's: ym stays valid */
     if (depth + 1 < REFINE_DEPTH && bisect(r, t0, y0, tm, ym, depth + 1, yi) != 0)
         return -1;
-    /* the deeper call reused the buffers below this depth: recompute ym */
-    if (dense_row(r, tm, yi, ym) != 0)
-        return 0;
     m->t = tm;
     for (int s = 0, c = 0; s < m->n_scope; s++) {
         if (trace_append(&m->scope[s], tm, ym + c) != 0)
@@ -408,7 +407,7 @@ static int record_refined(Run *r, double t_end)
         memcpy(y0 + c, sr->y + (sr->n - 1) * (size_t)sr->n_cols, (size_t)sr->n_cols * sizeof *y0);
         c += sr->n_cols;
     }
-    N_Vector yi = N_VClone(r->y);
+    N_Vector yi = r->yi;
     int rc = dense_row(r, t_end, yi, y1);
     for (int k = 0; rc == 0 && k < r->ncols; k++) {
         double a = fmax(fabs(y0[k]), fabs(y1[k]));
@@ -417,7 +416,6 @@ static int record_refined(Run *r, double t_end)
     }
     if (rc == 0)
         rc = bisect(r, r->last_rec, y0, t_end, y1, 0, yi);
-    N_VDestroy(yi);
     return rc < 0 ? -1 : 0;
 }
 
@@ -459,6 +457,7 @@ int sim_run(Model *m, const SimOpts *o)
         return -1;
     }
     r.y = N_VNew_Serial(r.n, r.ctx);
+    r.yi = N_VNew_Serial(r.n, r.ctx);
     int rc = 0;
 
     /* the initial instant: first hits, consistent modes, one sample */
@@ -538,6 +537,7 @@ int sim_run(Model *m, const SimOpts *o)
         progress(&r, 1);
     integ_free(&r);
     N_VDestroy(r.y);
+    N_VDestroy(r.yi);
     SUNContext_Free(&r.ctx);
     free(r.roots);
     free(r.rowbuf);

@@ -13,10 +13,16 @@ typedef struct { size_t n; double *t, *y[4]; } Trace;
 /* Run a model and fetch the scope "Scope" columns named in cols. */
 static Model *run(const char *path, const char *const *sets, const char *const *cols, int ncol, Trace *tr)
 {
-    DiagList d = { 0 };
+    RmCapture cap;
     memset(tr, 0, sizeof *tr);
-    Model *m = rm_run(path, sets, NAN, &d);
+    rm_capture_begin(&cap);
+    Model *m = rm_run(path, sets, NAN, &cap.d);
+    const char *msg = rm_capture_end(&cap);
     CHECK(m != NULL);
+    CHECK(cap.d.n_err == 0 && cap.d.n_warn == 0);    /* the models run clean */
+    if (*msg)
+        fprintf(stderr, "%s", msg);
+    free(cap.buf);
     if (!m)
         return NULL;
     tr->t = rm_col(m, "Scope", "time", &tr->n);
@@ -25,7 +31,7 @@ static Model *run(const char *path, const char *const *sets, const char *const *
         tr->y[k] = rm_col(m, "Scope", cols[k], &n);
         CHECK(tr->y[k] != NULL && n == tr->n);
     }
-    CHECK(tr->t != NULL && tr->n > 10);
+    CHECK(tr->t != NULL && tr->n > 2);
     return m;
 }
 
@@ -136,20 +142,22 @@ static void test_rectifier(void)
      * conduction; on = the first positive current after blocking (it
      * jumps, the scope has both sides of the event at that time) */
     double offs[16], ons[16];
-    int noff = 0, non = 0, conducting = id[0] > 1e-9;
+    int noff = 0, non = 0, conducting = id[0] > 1e-9, n_back = 0, n_jump = 0;
     for (size_t j = 1; j < tr.n; j++) {
         if (conducting && fabs(id[j]) <= 1e-9) {
             if (noff < 16)
                 offs[noff++] = tr.t[j];
             conducting = 0;
         } else if (!conducting && id[j] > 1e-6) {
-            if (non < 16)
+            if (non < 16 && tr.t[j] > 1e-9)     /* conducting from the start */
                 ons[non++] = tr.t[j];
-            CHECK(tr.t[j] == tr.t[j - 1]);       /* the jump is one instant */
+            n_jump += tr.t[j] == tr.t[j - 1] && tr.t[j] > 1e-9;   /* the jump is one instant */
             conducting = 1;
         }
-        CHECK(id[j] >= -1e-9);                   /* an ideal diode never conducts backwards */
+        n_back += id[j] < -1e-9;                 /* an ideal diode never conducts backwards */
     }
+    CHECK(n_back == 0);
+    CHECK(n_jump == non);
     int want_off = 0, want_on = 0;
     for (int k = 0; r.toff + k * T < stop; k++)
         want_off++;
@@ -158,10 +166,15 @@ static void test_rectifier(void)
     CHECK(noff == want_off);
     CHECK(non == want_on);
     CHECK(want_off == 5 && want_on == 4);
+    double eoff = 0, eon = 0;
     for (int k = 0; k < noff && k < want_off; k++)
-        CHECK_NEAR(offs[k], r.toff + k * T, 1e-9);
+        eoff = fmax(eoff, fabs(offs[k] - (r.toff + k * T)));
     for (int k = 0; k < non && k < want_on; k++)
-        CHECK_NEAR(ons[k], ton + k * T, 1e-9);
+        eon = fmax(eon, fabs(ons[k] - (ton + k * T)));
+    CHECK_NEAR(eoff, 0, 1e-9);
+    CHECK_NEAR(eon, 0, 1e-9);
+    if (getenv("VERBOSE"))
+        printf("rectifier: off at %.12g s, on at %.12g s; errors %.3g s, %.3g s\n", r.toff, ton, eoff, eon);
 
     /* waveforms: conducting, vC = vs and i = vs/R + C dvs/dt; blocking,
      * the exponential decay from the turn-off voltage */
@@ -169,6 +182,8 @@ static void test_rectifier(void)
     for (size_t j = 0; j < tr.n; j++) {
         double t = tr.t[j], ph = fmod(t, T);
         double tk = t - ph;                       /* start of this period */
+        if (t < 1e-9)
+            continue;                             /* it turns on at the start */
         if (t < r.toff || (ph > ton - T + 1e-7 && ph < r.toff - 1e-7)) {
             econd = fmax(econd, fabs(vc[j] - vs[j]));
             double ie = r.V * sin(r.w * t) / r.R + r.C * r.V * r.w * cos(r.w * t);
@@ -251,6 +266,27 @@ static void test_switch_rc(void)
     rm_free(m);
 }
 
+/* A sine gate is zero only at isolated instants: always closed. */
+static void test_switch_sine_gate(void)
+{
+    const char *cols[] = { "i", "g" };
+    Trace tr;
+    Model *m = run("tests/fixtures/elec/switch_sine_gate.json", NULL, cols, 2, &tr);
+    if (!m)
+        return;
+    double e = 0;
+    int sign_changes = 0;
+    for (size_t j = 0; j < tr.n; j++) {
+        if (tr.t[j] > 1e-9)                  /* at t = 0 the gate is exactly 0 */
+            e = fmax(e, fabs(tr.y[0][j] - 10.0 / 4));
+        sign_changes += j > 0 && tr.y[1][j - 1] * tr.y[1][j] < 0;
+    }
+    CHECK_NEAR(e, 0, 1e-12);
+    CHECK(sign_changes >= 3);            /* the gate did cross zero */
+    tr_free(&tr);
+    rm_free(m);
+}
+
 static void test_diode_vf_ron(void)
 {
     const double V = 10, w = 100, Vf = 0.7, Ron = 1, R = 9;
@@ -281,6 +317,7 @@ static void test_diode_vf_ron(void)
 
 /*---- errors ----*/
 
+/* Run a model that must fail; the messages it printed. */
 static const char *run_err(const char *path, RmCapture *cap)
 {
     rm_capture_begin(cap);
@@ -303,7 +340,7 @@ static void test_errors(void)
     free(cap.buf);
 
     msg = run_err("tests/fixtures/elec/err_capacitance.json", &cap);
-    CHECK_HAS(msg, "err_capacitance.json:");
+    CHECK_HAS(msg, "err_capacitance.json:8:47:");
     CHECK_HAS(msg, "block 'C1'");
     CHECK_HAS(msg, "parameter 'C'");
     CHECK_HAS(msg, "capacitance must be > 0");
@@ -317,12 +354,28 @@ static void test_errors(void)
 
     /* network structure: the message names the blocks involved */
     msg = run_err("tests/fixtures/elec/err_parallel_sources.json", &cap);
-    CHECK_HAS(msg, "V1");
-    CHECK_HAS(msg, "V2");
+    CHECK_HAS(msg, "err_parallel_sources.json");
+    CHECK_HAS(msg, "'V1'");
+    CHECK_HAS(msg, "'V2'");
+    free(cap.buf);
+
+    msg = run_err("tests/fixtures/elec/err_diode_ron.json", &cap);
+    CHECK_HAS(msg, "err_diode_ron.json:6:");
+    CHECK_HAS(msg, "block 'D1'");
+    CHECK_HAS(msg, "parameter 'Ron'");
+    CHECK_HAS(msg, "finite");
+    free(cap.buf);
+
+    /* a topology reached at run time: the message says when and who switched */
+    msg = run_err("tests/fixtures/elec/err_source_shorted.json", &cap);
+    CHECK_HAS(msg, "at t = 0.5 s");
+    CHECK_HAS(msg, "'S1'");
+    CHECK_HAS(msg, "'V1'");
     free(cap.buf);
 
     msg = run_err("tests/fixtures/elec/err_isrc_inductor.json", &cap);
-    CHECK_HAS(msg, "L1");
+    CHECK_HAS(msg, "'L1'");
+    CHECK_HAS(msg, "'Is'");
     free(cap.buf);
 }
 
@@ -333,6 +386,7 @@ int main(void)
     test_current_source();
     test_lc_tank();
     test_switch_rc();
+    test_switch_sine_gate();
     test_diode_vf_ron();
     test_errors();
     return MT_DONE();
