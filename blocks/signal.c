@@ -765,7 +765,7 @@ static double mf_eval(int f, double u, int mode)
     case MF_SQUARE: return u * u;
     case MF_RECIPROCAL: return 1 / u;
     case MF_ABS: return mode * u;
-    default: return mode;              /* MF_SIGN */
+    default: return u == 0 ? 0 : mode; /* MF_SIGN: the mode says which side, exactly 0 is 0 */
     }
 }
 

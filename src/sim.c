@@ -50,18 +50,21 @@ typedef struct Run {
 
 /*---- evaluation ----*/
 
-/* Outputs in schedule order; where a network uses input rates, each
- * block's rates right after its outputs, so that probes downstream read
- * rates of this evaluation. */
-static void eval_outputs(Model *m)
+/* Outputs in schedule order; each block's rates right after its outputs
+ * (so that probes downstream read rates of this evaluation) where a network
+ * uses input rates, and always at events, where switching decisions ask
+ * whether a condition is moving towards its threshold. */
+static void eval_outputs_at(Model *m, int rates)
 {
     for (int k = 0; k < m->n_sched; k++) {
         BlockCtx *b = &m->blk[m->sched[k]];
         blk_eval_outputs(m, b);
-        if (m->need_rates && b->type->rate)
+        if (rates && b->type->rate)
             b->type->rate(b);
     }
 }
+
+static void eval_outputs(Model *m) { eval_outputs_at(m, m->need_rates); }
 
 static void eval_derivs(Model *m)
 {
@@ -157,7 +160,7 @@ static int event_loop(Model *m)
     int rc = 0, pass;
     for (pass = 0; pass < MAX_PASSES; pass++) {
         m->event_pass = pass;
-        eval_outputs(m);
+        eval_outputs_at(m, 1);
         if (m->failed) {
             rc = -1;
             break;
@@ -200,7 +203,7 @@ static int event_loop(Model *m)
     }
     m->event_pass = 0;
     if (rc == 0)
-        eval_outputs(m);
+        eval_outputs_at(m, 1);
     free(flag);
     m->n_events++;
     return m->failed ? -1 : rc;
