@@ -69,7 +69,7 @@ unit: all $(UNIT_TESTS)
 
 test: deps
 	@$(MAKE) --no-print-directory all $(UNIT_TESTS)
-	@sh tests/run_all.sh $(UNIT_TESTS)
+	@FLANGE=$(B)/flange sh tests/run_all.sh $(UNIT_TESTS)
 
 demo: deps
 	@$(MAKE) --no-print-directory all
@@ -79,8 +79,11 @@ bench: deps
 	@$(MAKE) --no-print-directory all $(B)/bench_render
 	@sh tests/bench.sh
 
-# Sanitizer run of the whole suite in a separate build tree.
+# Sanitizer run of the whole suite in a separate build tree.  Mesa's own
+# allocations that live until exit are not ours: tests/lsan.supp.
 san:
+	ASAN_OPTIONS=detect_leaks=1 LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp \
+	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
 	$(MAKE) B=build-san SAN="-fsanitize=address,undefined -fno-omit-frame-pointer" OPT="-O1 -g" test
 
 clean:
