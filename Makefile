@@ -24,8 +24,11 @@ RENDER_O = $(B)/render/glctx_osmesa.o $(B)/render/plot_gl.o $(B)/render/text.o \
            $(B)/render/png.o
 CLI_O    = $(B)/src/main.o
 
-ENGINE_LIBS = -ljansson -lsundials_arkode -lsundials_cvode -lsundials_nvecserial \
-              -lsundials_sunlinsoldense -lsundials_sunmatrixdense -llapacke -llapack -lblas -lfftw3 -lm -ldl
+# Linked statically (the -dev packages ship the archives): a run is short,
+# and loading fifteen shared libraries would cost more than simulating.
+ENGINE_LIBS = -Wl,-Bstatic -ljansson -lsundials_arkode -lsundials_cvode -lsundials_nvecserial \
+              -lsundials_sunlinsoldense -lsundials_sunmatrixdense -llapacke -llapack -lblas -lfftw3 \
+              -lgfortran -lquadmath -Wl,-Bdynamic -lm -ldl
 RENDER_LIBS = -lOSMesa -lpng -lfreetype -lm
 RENDER_CFLAGS = -fPIC $(shell pkg-config --cflags freetype2 2>/dev/null)
 
@@ -58,6 +61,9 @@ $(B)/tests/%: tests/unit/%.c $(ENGINE_O) $(BLOCKS_O) tests/unit/minitest.h
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -Itests/unit -o $@ $< $(ENGINE_O) $(BLOCKS_O) $(ENGINE_LIBS)
 
+$(B)/bench_run: tests/bench_run.c
+	$(CC) $(CFLAGS) -o $@ $<
+
 $(B)/bench_render: tests/bench_render.c $(RENDER_O) $(ENGINE_O) $(BLOCKS_O)
 	$(CC) $(CFLAGS) -o $@ $^ $(ENGINE_LIBS) $(RENDER_LIBS)
 
@@ -76,7 +82,7 @@ demo: deps
 	@sh tests/demo.sh
 
 bench: deps
-	@$(MAKE) --no-print-directory all $(B)/bench_render
+	@$(MAKE) --no-print-directory all $(B)/bench_run $(B)/bench_render
 	@sh tests/bench.sh
 
 # Sanitizer run of the whole suite in a separate build tree.  Mesa's own

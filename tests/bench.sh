@@ -5,15 +5,9 @@ F=build/flange
 N=${BENCH_RUNS:-21}
 mkdir -p build/bench
 
-# median wall time in ms of N runs of a command
-median() {
-    i=0; : > build/bench/times
-    while [ $i -lt $N ]; do
-        s=$(date +%s%N); "$@" >/dev/null 2>&1; e=$(date +%s%N)
-        echo $(( (e - s) / 1000 )) >> build/bench/times; i=$((i + 1))
-    done
-    sort -n build/bench/times | awk '{a[NR]=$1} END {m=a[int((NR+1)/2)]; printf "%.2f", m/1000}'
-}
+# median wall time in ms of N runs of a whole process (timed around
+# posix_spawn, so no shell is counted)
+median() { build/bench_run "$N" "$@" | cut -d' ' -f1; }
 
 # A 100-block signal model: a sine through a chain of gains, sums and
 # integrators into a scope.
@@ -39,6 +33,7 @@ gen100() {
 gen100
 
 printf '%-58s %10s %10s\n' "benchmark (median of $N runs)" "ms" "target"
+printf '%-58s %10s %10s\n' "an empty process (/bin/true), for scale" "$(median /bin/true)" "-"
 printf '%-58s %10s %10s\n' "100-block signal model, 1 s, whole process (--no-png)" \
     "$(median $F run build/bench/signal100.json -o build/bench/out100 --no-png -q)" "< 20"
 printf '%-58s %10s %10s\n' "mechanical_domain_2, 5 s, whole process (--no-png)" \
