@@ -257,8 +257,10 @@ void mech_mode_output(BlockCtx *c)
 int mech_stop_stamp(BlockCtx *c, NetBuild *nb)
 {
     speed_probe(nb);
-    int pf = nb_probe(nb);
-    if (blk_mode(c)[0] != 0)
+    int pf = nb_probe(nb), mode = blk_mode(c)[0];
+    if (mode == 2)          /* no free play: a permanent joint nobody reads */
+        joint(nb);
+    else if (mode != 0)     /* in contact: the contact torque decides release */
         nb_pl(nb, pf, joint(nb), 1.0);
     return 0;
 }

@@ -496,6 +496,89 @@ static void changed_elems(const Net *n, const int *a, const int *b, char *buf, s
         buf[len - 1] = 0;
 }
 
+static Domain elem_dom(const BlockCtx *b);
+
+/* "'A', 'B' and 'C'": the flagged elements, in model order. */
+static void elem_list(const Net *n, const unsigned char *flag, char *buf, size_t len)
+{
+    int total = 0, done = 0;
+    size_t l = 0;
+    buf[0] = 0;
+    for (int e = 0; e < n->n_elem; e++)
+        total += flag[e] != 0;
+    for (int e = 0; e < n->n_elem && l < len; e++) {
+        if (!flag[e])
+            continue;
+        const char *sep = done == 0 ? "" : done == total - 1 ? " and " : ", ";
+        l += (size_t)snprintf(buf + l, len - l, "%s'%s'", sep, n->elem[e]->path);
+        done++;
+    }
+}
+
+/* A probe may not read a multiplier the network leaves undetermined: rigid
+ * paths in parallel (meters, closed switches, joints, a joint beside a stuck
+ * friction) carry their load in any split.  Reports every such group, naming
+ * all its elements and those that read it; -1 if there was one.  Multipliers
+ * that nobody reads (parallel gears or joints) are fine. */
+static int check_free_reads(Net *n, const Topo *t, const int *colmap, const char *when)
+{
+    Impl *im = n->impl;
+    const NetBuild *nb = &im->nb;
+    const int *lf = t->r.lam_free;
+    int ngrp = 0, rc = 0;
+    for (int j = 0; lf && j < t->r.nc; j++)
+        ngrp = abs(lf[j]) > ngrp ? abs(lf[j]) : ngrp;
+    if (ngrp == 0)
+        return 0;
+    unsigned char *reader = xcalloc((size_t)n->n_elem, 1), *member = xcalloc((size_t)n->n_elem, 1);
+    for (int g = 1; g <= ngrp; g++) {
+        memset(reader, 0, (size_t)n->n_elem);
+        int first = -1;
+        for (int a = 0; a < nb->npt; a++) {
+            const PTerm *p = &nb->pt[a];
+            if (p->kind != 'l' || colmap[p->idx] < 0 || lf[colmap[p->idx]] != g)
+                continue;
+            double coef = 0;   /* its total weight in this probe */
+            for (int b = 0; b < nb->npt; b++)
+                if (nb->pt[b].kind == 'l' && nb->pt[b].probe == p->probe && nb->pt[b].idx == p->idx)
+                    coef += nb->pt[b].coef;
+            if (coef == 0)
+                continue;
+            int owner = nb->con[p->idx].owner;
+            reader[owner] = 1;
+            if (first < 0)
+                first = owner;
+        }
+        if (first < 0)
+            continue;
+        memset(member, 0, (size_t)n->n_elem);
+        for (int c = 0; c < nb->ncon; c++)
+            if (colmap[c] >= 0 && abs(lf[colmap[c]]) == g)
+                member[nb->con[c].owner] = 1;
+        int nread = 0, nmem = 0;
+        for (int e = 0; e < n->n_elem; e++) {
+            nread += reader[e];
+            nmem += member[e];
+        }
+        char who[1024], readers[1024];
+        elem_list(n, member, who, sizeof who);
+        elem_list(n, reader, readers, sizeof readers);
+        Domain d = elem_dom(n->elem[first]);
+        const char *what = d == DOM_ELEC ? "current" : d == DOM_ROT ? "torque" : "force";
+        const char *meter = d == DOM_ELEC ? "ammeter" : d == DOM_ROT ? "torque sensor" : "force sensor";
+        const char *soft = d == DOM_ELEC ? "a resistor" : "a spring or damper";
+        diag_err(im->m->diag, im->m->file, 0, 0,
+                 "%s%s %s rigid paths in parallel: the %s through each is undefined (any split "
+                 "balances the network), and %s read%s it; measure the total with one %s, or put "
+                 "%s in one branch", when ? when : "", who, nmem > 1 ? "are" : "is part of", what,
+                 readers, nread > 1 ? "" : "s", meter, soft);
+        rc = -1;
+    }
+    free(reader);
+    free(member);
+    return rc;
+}
+
 /* Stamp all elements in their current modes, reduce and cache.  NULL after
  * reporting an error (prefixed by `when`). */
 static Topo *topo_build(Net *n, const char *when)
@@ -600,6 +683,13 @@ static Topo *topo_build(Net *n, const char *when)
         return NULL;
     }
     probe_rows(n, t, colmap);
+    if (check_free_reads(n, t, colmap, when) != 0) {
+        if (when)
+            m->failed = 1;
+        free(colmap);
+        topo_free(t);
+        return NULL;
+    }
     free(colmap);
     for (int k = 0; k < nu; k++)
         if (t->r.needs_rate && t->r.needs_rate[k])

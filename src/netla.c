@@ -28,6 +28,9 @@
 #define RHS_TOL 1e-8
 /* Which entries of a direction are named in messages. */
 #define NAME_TOL 1e-6
+/* A redundant combination reaches a constraint row above this (W is
+ * orthonormal, so its entries are O(1) and round-off is O(1e-16)). */
+#define GROUP_TOL 1e-7
 
 /*---- Scratch arena and error unwinding ----*/
 
@@ -416,8 +419,13 @@ static void check_values(Ctx *c)
  * or nothing for them to hold) get lam = 0; (2) the other stuck frictions
  * minimise sum w_k lam_k^2 with w_k = beta_k / brk_k, so a rigidly coupled
  * group works at one fraction of its breakaway forces; (3) plain constraints
- * get the minimum norm. */
-static double *load_share(Ctx *c, const double *W, int nw, const double *Ah, const double *Dn)
+ * get the minimum norm.  decided[k] (nc, zeroed by the caller) is set for the
+ * frictions whose lam the rule settles on physical grounds: breakaway 0, or
+ * a share of a motion no plain constraint locks (level 2); the 0 of a
+ * friction beside a rigid joint is a convention that leaves the joint's
+ * share open. */
+static double *load_share(Ctx *c, const double *W, int nw, const double *Ah, const double *Dn,
+                          int *decided)
 {
     const NetSys *s = c->s;
     int nc = s->nc, ne = s->ne, nfr = 0, npl = 0;
@@ -449,6 +457,7 @@ static double *load_share(Ctx *c, const double *W, int nw, const double *Ah, con
         double beta = sqrt(b2) * Dn[k];      /* of the unnormalised row */
         if (s->brk[k] == 0 || beta <= NULL_TOL * Dn[k]) { lev[k] = 1; d[k] = 1; }
         else { lev[k] = 2; d[k] = sqrt(beta / s->brk[k]) / Dn[k]; }
+        decided[k] = s->brk[k] == 0 || lev[k] == 2;
     }
 
     double *Y = dz(c, (size_t)nw * nc), *Z = eye(c, nw);
@@ -485,6 +494,55 @@ static double *load_share(Ctx *c, const double *W, int nw, const double *Ah, con
     double *WY = mul(c, W, 0, Y, 0, nc, nw, nc);
     axpy(P, 1, WY, (size_t)nc * nc);
     return P;
+}
+
+/* NetRed.lam_free: the groups of redundant rows are the connected parts of
+ * the support of the projector W Wᵀ (independent of the basis W: a split of
+ * that graph would split the redundant space); within them a plain row is
+ * undetermined if a redundant combination that leaves the decided frictions
+ * alone still reaches it. */
+static int *lam_groups(Ctx *c, const double *W, int nw, const int *decided)
+{
+    const NetSys *s = c->s;
+    const int nc = s->nc;
+    int *g = iz(c, (size_t)nc);
+    if (nw == 0) return g;
+    double *P = mul(c, W, 0, W, 1, nc, nw, nc);
+    double *rn = dz(c, (size_t)nc);
+    for (int k = 0; k < nc; k++) rn[k] = sqrt(fmax(P[(size_t)k * nc + k], 0));
+    int ng = 0, *stack = iz(c, (size_t)nc);
+    for (int k0 = 0; k0 < nc; k0++) {
+        if (g[k0] || rn[k0] <= GROUP_TOL) continue;
+        int top = 0;
+        g[k0] = ++ng;
+        stack[top++] = k0;
+        while (top) {
+            int k = stack[--top];
+            for (int j = 0; j < nc; j++)
+                if (!g[j] && rn[j] > GROUP_TOL &&
+                    fabs(P[(size_t)k * nc + j]) > GROUP_TOL * rn[k] * rn[j]) {
+                    g[j] = ng;
+                    stack[top++] = j;
+                }
+        }
+    }
+    /* Wf = W Z, Z the null space of W's rows of the decided frictions */
+    int nd = 0;
+    for (int k = 0; k < nc; k++) nd += decided[k] != 0;
+    double *Wd = dz(c, (size_t)nd * nw);
+    for (int k = 0, r = 0; k < nc; k++)
+        if (decided[k]) memcpy(Wd + (size_t)r++ * nw, W + (size_t)k * nw, (size_t)nw * sizeof *Wd);
+    Svd sd = svd(c, Wd, nd, nw);
+    int rd = nd ? svd_rank(&sd, STRUCT_TOL, 1) : 0, nf = nw - rd;
+    double *Wf = mul(c, W, 0, svd_v(c, &sd, rd, nf), 0, nc, nw, nf);
+    for (int k = 0; k < nc; k++) {
+        if (!g[k]) continue;
+        double f2 = 0;
+        for (int j = 0; j < nf; j++) f2 += Wf[(size_t)k * nf + j] * Wf[(size_t)k * nf + j];
+        int plain = !(s->brk && s->brk[k] >= 0);
+        if (!plain || sqrt(f2) <= GROUP_TOL) g[k] = -g[k];
+    }
+    return g;
 }
 
 /*---- The reduction ----*/
@@ -768,7 +826,9 @@ static void reduce(Ctx *c, NetRed *r)
     double *Bw = spd_solve(c, QLQ, nq, mul(c, ALQ, 1, Qe, 0, nq, ne, nu), nu);
 
     /* lam from the node balance: Al lam = f - C N_d z_d' - C E_p u' */
-    double *Lmap = mul(c, load_share(c, W, nw, Ah, Dn), 0, pinvT, 0, nc, nc, ne);
+    int *decided = iz(c, (size_t)nc);
+    double *Lmap = mul(c, load_share(c, W, nw, Ah, Dn, decided), 0, pinvT, 0, nc, nc, ne);
+    int *lam_free = lam_groups(c, W, nw, decided);
     for (int k = 0; k < nc; k++)
         for (int j = 0; j < ne; j++) Lmap[(size_t)k * ne + j] /= Dn[k];
     axpy(fv, -1, mul(c, CNd, 0, Ad, 0, ne, nd, nv), (size_t)ne * nv);
@@ -847,6 +907,8 @@ static void reduce(Ctx *c, NetRed *r)
     }
     r->needs_rate = out_alloc(c, (size_t)nu, sizeof(int));
     memcpy(r->needs_rate, rate, (size_t)nu * sizeof(int));
+    r->lam_free = out_alloc(c, (size_t)nc, sizeof(int));
+    memcpy(r->lam_free, lam_free, (size_t)nc * sizeof(int));
     r->kind = out_alloc(c, (size_t)nv + 1, 1);
     r->idx = out_alloc(c, (size_t)nv, sizeof(int));
     for (int a = 0; a < nv; a++) {
@@ -887,6 +949,6 @@ void netla_free(NetRed *r)
     if (!r) return;
     free(r->A); free(r->B); free(r->Pe); free(r->Qe); free(r->Pi); free(r->Qi);
     free(r->Pl); free(r->Ql); free(r->Qld); free(r->Te); free(r->Ti);
-    free(r->needs_rate); free(r->kind); free(r->idx);
+    free(r->needs_rate); free(r->kind); free(r->idx); free(r->lam_free);
     memset(r, 0, sizeof *r);
 }

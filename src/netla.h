@@ -60,6 +60,18 @@ typedef struct NetRed {
      * kind[k] = 'e' (across of node idx[k]) or 'i' (inductive branch idx[k]) */
     char   *kind;
     int    *idx;
+    /* nc: which multipliers the network leaves undetermined.  Redundant
+     * constraints (rows the null space W of the constraint matrix reaches)
+     * fall into groups g = 1, 2, ... of rows that redundant combinations join
+     * (rigid paths in parallel).  lam_free[k] = g: lam_k is in group g and
+     * undetermined (a plain constraint that a redundant combination still
+     * reaches once the load sharing has fixed the stuck frictions it truly
+     * decides: breakaway 0, or holding a motion no plain constraint locks;
+     * a friction beside a rigid joint carries 0 only by convention, so the
+     * joint's share stays undetermined).  -g: in group g but determined (a
+     * stuck friction, or a plain constraint in series with a friction that
+     * shares).  0: in no group.  Test "undetermined" as lam_free[k] > 0. */
+    int    *lam_free;
 } NetRed;
 
 /* Reduce one topology.  Returns 0, or -1 with a message in err that names the

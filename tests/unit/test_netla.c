@@ -652,6 +652,149 @@ static void test_load_sharing(void)
     }
 }
 
+/* NetRed.lam_free: rigid constraints in parallel leave their split open (any
+ * share balances the network), stuck frictions that share by their limits
+ * decide theirs and that of constraints in series with them.  A joint beside
+ * a stuck friction is undetermined: the rule gives the friction 0 only by
+ * convention (the joint already locks the motion), so which of them carries
+ * the load is not a property of the network; beside a breakaway of 0 (which
+ * can carry nothing) the joint is determined. */
+static void test_lam_free(void)
+{
+    Net n;
+    NetRed r;
+    /* two joints in parallel, and a third, alone, elsewhere */
+    net_init(&n, 2, 2);
+    cap(&n, 0, -1, 5, "Body");
+    cap(&n, 1, -1, 3, "Other");
+    src(&n, 0, 1, 1, "Force");
+    con(&n, 0, 1, -1, 0, -1, "Meter 1");
+    con(&n, 0, 1, -1, 0, -1, "Meter 2");
+    con(&n, 1, 1, 0, -1, -1, "Shaft");
+    if (!reduce_ok(&n, &r)) {
+        CHECK(r.lam_free[0] > 0 && r.lam_free[1] == r.lam_free[0]);
+        CHECK(r.lam_free[2] == 0);
+        netla_free(&r);
+    }
+
+    /* two independent parallel pairs: two groups */
+    net_init(&n, 2, 2);
+    cap(&n, 0, -1, 5, "Body");
+    cap(&n, 1, -1, 3, "Other");
+    src(&n, 1, 1, 1, "Force");
+    con(&n, 0, 1, -1, 0, -1, "A1");
+    con(&n, 1, 1, 0, -1, -1, "B1");
+    con(&n, 0, 1, -1, 0, -1, "A2");
+    con(&n, 1, 1, 0, -1, -1, "B2");
+    if (!reduce_ok(&n, &r)) {
+        CHECK(r.lam_free[0] > 0 && r.lam_free[1] > 0);
+        CHECK(r.lam_free[0] != r.lam_free[1]);
+        CHECK(r.lam_free[2] == r.lam_free[0] && r.lam_free[3] == r.lam_free[1]);
+        netla_free(&r);
+    }
+
+    /* joint beside a stuck friction: the joint free, the friction decided (0) */
+    net_init(&n, 1, 2);
+    cap(&n, 0, -1, 5, "Body");
+    src(&n, 0, 1, 1, "Force");
+    con(&n, 0, 1, -1, 0, -1, "Sensor");
+    con(&n, 0, 1, -1, 0, 50, "Friction");
+    if (!reduce_ok(&n, &r)) {
+        CHECK(r.lam_free[0] > 0);
+        CHECK(r.lam_free[1] == -r.lam_free[0]);
+        netla_free(&r);
+    }
+
+    /* joint beside a breakaway of 0: it carries all, determined */
+    net_init(&n, 1, 2);
+    cap(&n, 0, -1, 5, "Body");
+    src(&n, 0, 1, 1, "Force");
+    con(&n, 0, 1, -1, 0, -1, "Sensor");
+    con(&n, 0, 1, -1, 0, 0, "No friction");
+    if (!reduce_ok(&n, &r)) {
+        CHECK(r.lam_free[0] < 0 && r.lam_free[1] == r.lam_free[0]);
+        CHECK_REL(r.Ql[0 * 2 + 1], 1, REL);
+        netla_free(&r);
+    }
+
+    /* two stuck frictions on one body: shared by their limits, none free */
+    net_init(&n, 1, 2);
+    cap(&n, 0, -1, 5, "Body");
+    src(&n, 0, 1, 1, "Force");
+    con(&n, 0, 1, -1, 0, 50, "Small");
+    con(&n, 0, 1, -1, 0, 200, "Large");
+    if (!reduce_ok(&n, &r)) {
+        CHECK(r.lam_free[0] < 0 && r.lam_free[1] == r.lam_free[0]);
+        netla_free(&r);
+    }
+
+    /* force sensors in series with those frictions: decided through them */
+    net_init(&n, 3, 2);
+    cap(&n, 0, -1, 10, "Body");
+    src(&n, 0, 1, 1, "Push");
+    con(&n, 0, 1, 1, -1, -1, "F1");
+    con(&n, 0, 1, 2, -1, -1, "F2");
+    con(&n, 1, 1, -1, 0, 50, "Small");
+    con(&n, 2, 1, -1, 0, 200, "Large");
+    if (!reduce_ok(&n, &r)) {
+        for (int k = 0; k < 4; k++) CHECK(r.lam_free[k] < 0 && r.lam_free[k] == r.lam_free[0]);
+        CHECK_REL(r.Ql[0 * 2 + 1], 0.2, REL);    /* 50 / (50 + 200) of the push */
+        CHECK_REL(r.Ql[1 * 2 + 1], 0.8, REL);
+        netla_free(&r);
+    }
+
+    /* a joint in series with a friction, and a plain joint across that
+     * branch: the friction holds nothing the joint does not lock, so both
+     * joints are free */
+    net_init(&n, 2, 2);
+    cap(&n, 0, -1, 10, "Body");
+    src(&n, 0, 1, 1, "Push");
+    con(&n, 0, 1, 1, -1, -1, "F1");
+    con(&n, 1, 1, -1, 0, 50, "Small");
+    con(&n, 0, 1, -1, 0, -1, "Lock");
+    if (!reduce_ok(&n, &r)) {
+        CHECK(r.lam_free[0] > 0 && r.lam_free[2] == r.lam_free[0]);
+        CHECK(r.lam_free[1] == -r.lam_free[0]);
+        netla_free(&r);
+    }
+
+    /* two equal gears in parallel: redundant, both free (reading them is
+     * what net.c rejects; nobody does) */
+    net_init(&n, 2, 2);
+    cap(&n, 0, -1, 1, "J1");
+    cap(&n, 1, -1, 2, "J2");
+    con(&n, 1, 1, 0, -2, -1, "Gear 1");
+    con(&n, 1, 1, 0, -2, -1, "Gear 2");
+    src(&n, 0, 1, 1, "Torque");
+    if (!reduce_ok(&n, &r)) {
+        CHECK(r.lam_free[0] > 0 && r.lam_free[1] == r.lam_free[0]);
+        netla_free(&r);
+    }
+
+    /* no redundancy at all */
+    net_init(&n, 2, 2);
+    cap(&n, 0, -1, 1, "J1");
+    cap(&n, 1, -1, 2, "J2");
+    con(&n, 1, 1, 0, -2, -1, "Gear");
+    con(&n, 0, 1, -1, 0, 5, "Brake");
+    src(&n, 0, 1, 1, "Torque");
+    if (!reduce_ok(&n, &r)) {
+        CHECK(r.lam_free[0] == 0 && r.lam_free[1] == 0);
+        netla_free(&r);
+    }
+
+    /* a failed reduction leaves nothing to free */
+    net_init(&n, 1, 2);
+    damper(&n, 0, -1, 1);
+    int a = con(&n, 0, 1, -1, 0, -1, "V1"), b = con(&n, 0, 1, -1, 0, -1, "V2");
+    n.rr[a][0] = 5;
+    n.rr[b][0] = 6;
+    char err[512];
+    reduce_err(&n, err, sizeof err);
+    NetRed z;
+    CHECK(netla_reduce(sys(&n), &z, err, sizeof err) == -1 && z.lam_free == NULL);
+}
+
 /* A speed source driving an inertia directly is allowed once its rate is known. */
 static void test_speed_source_rate(void)
 {
@@ -825,6 +968,7 @@ int main(void)
     test_impact();
     test_gear_lock();
     test_load_sharing();
+    test_lam_free();
     test_speed_source_rate();
     test_errors();
     test_value_range();
