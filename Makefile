@@ -53,10 +53,10 @@ $(B)/render/%.o: render/%.c $(wildcard render/*.h)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(RENDER_CFLAGS) -c -o $@ $<
 
-# Unit tests link the engine and blocks (not the CLI); test_render_* also the renderer.
-$(B)/tests/test_render%: tests/unit/test_render%.c $(ENGINE_O) $(BLOCKS_O) $(RENDER_O) tests/unit/minitest.h
+# Unit tests link the engine and blocks (not the CLI); test_render also the renderer.
+$(B)/tests/test_render: tests/unit/test_render.c $(ENGINE_O) $(BLOCKS_O) $(RENDER_O) tests/unit/minitest.h
 	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS) -Itests/unit -o $@ $< $(ENGINE_O) $(BLOCKS_O) $(RENDER_O) $(ENGINE_LIBS) $(RENDER_LIBS)
+	$(CC) $(CFLAGS) $(RENDER_CFLAGS) -Itests/unit -o $@ $< $(ENGINE_O) $(BLOCKS_O) $(RENDER_O) $(ENGINE_LIBS) $(RENDER_LIBS)
 $(B)/tests/%: tests/unit/%.c $(ENGINE_O) $(BLOCKS_O) tests/unit/minitest.h
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -Itests/unit -o $@ $< $(ENGINE_O) $(BLOCKS_O) $(ENGINE_LIBS)

@@ -1,11 +1,12 @@
 /* plot_gl.c: a scope picture in the manner of PLECS -- one plot per scope
  * input, stacked on a shared time axis, ticks at 1-2-5 steps, light grid,
  * legends for several traces or held runs, data cursors with their readings.
- * Layout is computed here in pixels; lines and boxes are drawn with OpenGL
- * (4x MSAA framebuffer object, resolved with glBlitFramebuffer and read back
- * with glReadPixels); text is blended into the read-back image (text.c).
- * Long traces are reduced to the first, last, smallest and largest sample of
- * every pixel column before drawing, so extremes are never lost.
+ * Layout is computed here in pixels; traces, grid and boxes are drawn with
+ * OpenGL as triangles (4x MSAA framebuffer object, resolved with
+ * glBlitFramebuffer, read back with glReadPixels); text is blended into the
+ * read-back image (text.c).  Long traces are reduced per pixel column to a
+ * point or to a vertical stroke over the column's range, so no extreme is
+ * lost however many samples there are.
  * SPDX-License-Identifier: MIT */
 #include <GL/gl.h>
 #include <GL/glext.h>
@@ -93,7 +94,7 @@ static void make_ticks(double lo, double hi, int target, RTicks *T)
     double raw = (hi - lo) / target;
     double mag = pow(10, floor(log10(raw)));
     double r = raw / mag;
-    double step = (r <= 1 ? 1 : r <= 2 ? 2 : r <= 5 ? 5 : 10) * mag;
+    double step = (r < 1.5 ? 1 : r < 3 ? 2 : r < 7 ? 5 : 10) * mag;   /* the nearest 1-2-5 */
     double k0 = ceil(lo / step - 1e-9), k1 = floor(hi / step + 1e-9);
     for (double k = k0; k <= k1 && T->n < (int)(sizeof T->v / sizeof T->v[0]); k++) {
         double v = k * step;
@@ -134,13 +135,13 @@ void rnd_tick_text(const RTicks *t, double v, char *buf, size_t n)
     snprintf(buf, n, "%se%d", tmp, ex);
 }
 
-/* Readings shown at cursors: a few significant digits. */
+/* Readings shown at cursors: 6 significant digits, as out_write prints them. */
 static void value_text(double v, char *buf, size_t n)
 {
     if (isnan(v))
         snprintf(buf, n, "\u2013");
     else
-        snprintf(buf, n, "%.5g", v);
+        snprintf(buf, n, "%.6g", v);
 }
 
 /*---- Data ----*/
@@ -201,13 +202,21 @@ static void y_extent(const RSeries *s, double t0, double t1, double *lo, double 
             *lo = fmin(*lo, ends[k]);
             *hi = fmax(*hi, ends[k]);
         }
-    for (size_t i = a; i <= b; i++)
-        if (s->t[i] >= t0 && s->t[i] <= t1 && isfinite(s->y[i])) {
-            if (s->y[i] < *lo)
-                *lo = s->y[i];
-            if (s->y[i] > *hi)
-                *hi = s->y[i];
-        }
+    /* the samples inside; comparisons skip NaN, the bounds skip infinities */
+    while (a <= b && s->t[a] < t0)
+        a++;
+    while (b > a && s->t[b] > t1)
+        b--;
+    double l = *lo, h = *hi;
+    for (size_t i = a; i <= b && s->t[b] <= t1; i++) {
+        double v = s->y[i];
+        if (v < l && v > -HUGE_VAL)
+            l = v;
+        if (v > h && v < HUGE_VAL)
+            h = v;
+    }
+    *lo = l;
+    *hi = h;
 }
 
 /*---- Layout ----*/
@@ -292,9 +301,10 @@ static int layout(const RScope *sc, RFont *f, RLayout *L, char *err, size_t errl
         double ylo = INFINITY, yhi = -INFINITY;
         for (int k = 0; k < pl->n; k++)
             y_extent(&pl->s[k], t0, t1, &ylo, &yhi);
-        if (!(ylo <= yhi))
-            ylo = -1, yhi = 1;
-        if (ylo == yhi) {
+        if (!(ylo <= yhi)) {
+            ylo = -1;                 /* nothing to show in the window */
+            yhi = 1;
+        } else if (ylo == yhi) {
             /* a constant: centre it in a range of sensible size */
             double d = ylo != 0 ? fabs(ylo) * 0.1 : 1;
             ylo -= d;
@@ -318,7 +328,12 @@ static int layout(const RScope *sc, RFont *f, RLayout *L, char *err, size_t errl
             else
                 b->ymin = b->ymax - (fabs(b->ymax) > 0 ? fabs(b->ymax) : 1);
         }
-        make_ticks(b->ymin, b->ymax, ph / 50, &b->yt);
+        if (!isfinite(b->ymin) || !isfinite(b->ymax) || !isfinite(b->ymax - b->ymin)) {
+            seterr(err, errlen, "plot '%s': values too large to draw (range [%g, %g])",
+                   pl->ylabel ? pl->ylabel : "", b->ymin, b->ymax);
+            return -1;
+        }
+        make_ticks(b->ymin, b->ymax, ph / 45, &b->yt);
         for (int k = 0; k < b->yt.n; k++) {
             char buf[48];
             rnd_tick_text(&b->yt, b->yt.v[k], buf, sizeof buf);
@@ -361,7 +376,26 @@ typedef struct Poly {
     float *v;                  /* x, y pairs */
     int nv, capv;
     int *start, *count, ns, caps;
+    float *bar;                /* x, ytop, ybottom of vertical strokes */
+    int nbar, capbar;
 } Poly;
+
+static int poly_bar(Poly *P, double x, double y0, double y1)
+{
+    if (P->nbar == P->capbar) {
+        int cap = P->capbar ? 2 * P->capbar : 256;
+        float *b2 = realloc(P->bar, (size_t)cap * 3 * sizeof *b2);
+        if (!b2)
+            return -1;
+        P->bar = b2;
+        P->capbar = cap;
+    }
+    float *b = P->bar + 3 * P->nbar++;
+    b[0] = (float)x;
+    b[1] = (float)fmax(y0, -1e5);
+    b[2] = (float)fmin(y1, 1e5);
+    return 0;
+}
 
 static int poly_add(Poly *P, double x, double y, int new_strip)
 {
@@ -402,96 +436,133 @@ static int poly_add(Poly *P, double x, double y, int new_strip)
 
 static void poly_free(Poly *P)
 {
+    free(P->bar);
     free(P->v);
     free(P->start);
     free(P->count);
     memset(P, 0, sizeof *P);
 }
 
-/* The pixel polyline of series s in plot p: raw samples when they are few,
- * else per pixel column its first, smallest, largest and last sample in
- * their order.  Non-finite values break the line. */
+/* The pixels of series s in plot p.  Few samples: their polyline.  Many:
+ * one pixel column at a time -- a column whose samples span less than
+ * BAR_MIN px vertically adds its last sample to the polyline; a taller one
+ * (steep or oscillating) becomes a vertical stroke from its smallest to its
+ * largest value, reaching the previous column's last value, so no extreme is
+ * lost and the trace stays connected.  Non-finite values break the line. */
+enum { BAR_MIN = 2 };
+
 static int trace_poly(Poly *P, const RSeries *s, const RLayout *L, int p)
 {
     size_t a, b;
     if (window_range(s, L->t0, L->t1, &a, &b) != 0)
         return 0;
     const RRect *ar = &L->box[p].area;
+    const double *t = s->t, *y = s->y;
     double sx = (ar->x1 - ar->x0) / (L->t1 - L->t0);
     double sy = (ar->y1 - ar->y0) / (L->box[p].ymax - L->box[p].ymin);
-    double ymin = L->box[p].ymin;
-#define PX(i) (ar->x0 + (s->t[i] - L->t0) * sx)
-#define PY(i) (ar->y1 - (s->y[i] - ymin) * sy)
-    int raw = b - a + 1 <= (size_t)(3 * (ar->x1 - ar->x0));
+    double ymin = L->box[p].ymin, t0 = L->t0;
+#define PX(i) (ar->x0 + (t[i] - t0) * sx)
+#define PY(i) (ar->y1 - (y[i] - ymin) * sy)
     int fresh = 1;
+    /* a sample far outside the window (sparse data, zoomed in) is replaced
+     * by the point of its segment a few pixels beyond the edge, so that no
+     * coordinate loses the segment's slope to float rounding */
+    enum { BEYOND = 4 };
+    double start_y = NAN, end_x = NAN, end_y = NAN;
+    if (a < b && PX(a) < ar->x0 - BEYOND && isfinite(y[a]) && isfinite(y[a + 1])) {
+        double u = (ar->x0 - BEYOND - PX(a)) / (PX(a + 1) - PX(a));
+        start_y = PY(a) + u * (PY(a + 1) - PY(a));
+    }
+    if (b > a && PX(b) > ar->x1 + BEYOND && isfinite(y[b]) && isfinite(y[b - 1])) {
+        double u = (ar->x1 + BEYOND - PX(b - 1)) / (PX(b) - PX(b - 1));
+        end_x = ar->x1 + BEYOND;
+        end_y = PY(b - 1) + u * (PY(b) - PY(b - 1));
+    }
+    if (!isnan(start_y)) {
+        if (poly_add(P, ar->x0 - BEYOND, start_y, 1) != 0)
+            return -1;
+        fresh = 0;
+        a++;
+    }
+    if (!isnan(end_x)) {
+        if (b == a) {                 /* one segment crossing the whole window */
+            return poly_add(P, end_x, end_y, fresh);
+        }
+        b--;
+    }
+    if (b - a + 1 <= (size_t)(2 * (ar->x1 - ar->x0))) {
+        for (size_t i = a; i <= b; i++) {
+            if (!isfinite(y[i])) {
+                fresh = 1;
+            } else {
+                if (poly_add(P, PX(i), PY(i), fresh) != 0)
+                    return -1;
+                fresh = 0;
+            }
+        }
+        return isnan(end_x) ? 0 : poly_add(P, end_x, end_y, fresh);
+    }
+    long prev_col = -1000000;
+    double prev_y = NAN;
+    size_t pend = (size_t)-1;             /* a stroke's last sample starts the next line */
     size_t i = a;
     while (i <= b) {
-        if (!isfinite(s->y[i])) {
+        if (!isfinite(y[i])) {
             fresh = 1;
+            prev_y = NAN;
+            pend = (size_t)-1;
             i++;
             continue;
         }
-        if (raw) {
-            if (poly_add(P, PX(i), PY(i), fresh) != 0)
-                return -1;
-            fresh = 0;
-            i++;
-            continue;
-        }
-        /* one pixel column */
         long col = (long)floor(PX(i));
-        size_t first = i, last = i, mn = i, mx = i;
-        size_t j = i + 1;
-        for (; j <= b && isfinite(s->y[j]) && (long)floor(PX(j)) == col; j++) {
-            last = j;
-            if (s->y[j] < s->y[mn])
+        double t_next = t0 + ((double)col + 1 - ar->x0) / sx;    /* the next column's start */
+        size_t mn = i, mx = i, j = i + 1;
+        double vmn = y[i], vmx = y[i];
+        for (; j <= b && t[j] < t_next && isfinite(y[j]); j++) {
+            if (y[j] < vmn) {
+                vmn = y[j];
                 mn = j;
-            if (s->y[j] > s->y[mx])
+            } else if (y[j] > vmx) {
+                vmx = y[j];
                 mx = j;
+            }
         }
-        size_t pick[4] = { first, mn < mx ? mn : mx, mn < mx ? mx : mn, last };
-        for (int k = 0; k < 4; k++) {
-            if (k > 0 && pick[k] == pick[k - 1])
-                continue;
-            if (poly_add(P, PX(pick[k]), PY(pick[k]), fresh) != 0)
+        size_t last = j - 1;
+        double top = PY(mx), bot = PY(mn);
+        if (col == prev_col + 1 && !isnan(prev_y)) {
+            top = fmin(top, prev_y);
+            bot = fmax(bot, prev_y);
+        }
+        if (bot - top >= BAR_MIN) {
+            if (!fresh && poly_add(P, PX(i), PY(i), 0) != 0)
+                return -1;
+            if (poly_bar(P, col + 0.5, top, bot) != 0)
+                return -1;
+            fresh = 1;
+            pend = last;
+        } else {
+            if (fresh && pend != (size_t)-1) {
+                if (poly_add(P, PX(pend), PY(pend), 1) != 0)
+                    return -1;
+                fresh = 0;
+            }
+            if (poly_add(P, PX(last), PY(last), fresh) != 0)
                 return -1;
             fresh = 0;
+            pend = (size_t)-1;
         }
+        prev_col = col;
+        prev_y = PY(last);
         i = j;
     }
 #undef PX
 #undef PY
-    return 0;
-}
-
-/* The dashes of P, one two-point strip each. */
-static int dash_poly(const Poly *P, const float pat[4], Poly *out)
-{
-    for (int s = 0; s < P->ns; s++) {
-        const float *v = P->v + 2 * P->start[s];
-        int n = P->count[s], seg = 0;
-        float left = pat[0];          /* of the current dash or gap */
-        for (int k = 0; k + 1 < n; k++) {
-            double x0 = v[2 * k], y0 = v[2 * k + 1], x1 = v[2 * k + 2], y1 = v[2 * k + 3];
-            double len = hypot(x1 - x0, y1 - y0), done = 0;
-            while (done < len) {
-                double step = fmin(left, len - done);
-                if (seg % 2 == 0) {
-                    double u0 = done / len, u1 = (done + step) / len;
-                    if (poly_add(out, x0 + u0 * (x1 - x0), y0 + u0 * (y1 - y0), 1) != 0 ||
-                        poly_add(out, x0 + u1 * (x1 - x0), y0 + u1 * (y1 - y0), 0) != 0)
-                        return -1;
-                }
-                done += step;
-                left -= (float)step;
-                if (left <= 1e-6f) {
-                    seg = (seg + 1) % 4;
-                    left = pat[seg];
-                }
-            }
-        }
-    }
-    return 0;
+    if (isnan(end_x))
+        return 0;
+    if (fresh && pend != (size_t)-1 && poly_add(P, ar->x0 + (t[pend] - t0) * sx,
+                                                ar->y1 - (y[pend] - ymin) * sy, 1) != 0)
+        return -1;
+    return poly_add(P, end_x, end_y, fresh && pend == (size_t)-1);
 }
 
 /*---- Boxes inside the plots ----*/
@@ -502,6 +573,14 @@ enum { CELL = 4 };
 
 static void occ_mark(Occ *o, const Poly *P)
 {
+    for (int k = 0; k < P->nbar; k++) {
+        const float *b = P->bar + 3 * k;
+        int cx = (int)floor((b[0] - o->x0) / CELL);
+        int cy0 = (int)floor((b[1] - o->y0) / CELL), cy1 = (int)floor((b[2] - o->y0) / CELL);
+        for (int cy = cy0; cy <= cy1; cy++)
+            if (cx >= 0 && cy >= 0 && cx < o->gw && cy < o->gh)
+                o->c[cy * o->gw + cx] = 1;
+    }
     for (int s = 0; s < P->ns; s++) {
         const float *v = P->v + 2 * P->start[s];
         for (int k = 0; k < P->count[s]; k++) {
@@ -538,27 +617,35 @@ static int overlaps(RRect a, RRect b)
            b.y0 < a.y1;
 }
 
-/* The corner of area (in the order of preference `pref`: 0 top-right,
- * 1 top-left, 2 bottom-right, 3 bottom-left) where a w x h box covers the
- * least trace, avoiding `avoid`. */
+/* Where in area a w x h box covers the least trace, avoiding `avoid`: the
+ * four corners in the order of preference `pref` (0 top-right, 1 top-left,
+ * 2 bottom-right, 3 bottom-left), then places along the top and bottom
+ * edges; among equally good places the earlier wins. */
 static RRect place(const Occ *o, RRect area, int w, int h, const int pref[4], RRect avoid)
 {
+    enum { INSET = 7, STEPS = 8 };
     RRect best = { 0, 0, 0, 0 };
     long best_score = -1;
-    enum { INSET = 7 };
-    for (int k = 0; k < 4; k++) {
-        int c = pref[k];
+    int free_w = area.x1 - area.x0 - 2 * INSET - w;
+    for (int k = 0; k < 4 + 2 * (STEPS - 1); k++) {
         RRect r;
-        r.x0 = c % 2 == 0 ? area.x1 - INSET - w : area.x0 + INSET;
-        r.y0 = c < 2 ? area.y0 + INSET : area.y1 - INSET - h;
+        if (k < 4) {
+            int c = pref[k];
+            r.x0 = c % 2 == 0 ? area.x1 - INSET - w : area.x0 + INSET;
+            r.y0 = c < 2 ? area.y0 + INSET : area.y1 - INSET - h;
+        } else {
+            int j = (k - 4) / 2 + 1;              /* 1 .. STEPS-1: inner places */
+            r.x0 = area.x0 + INSET + free_w * j / STEPS;
+            r.y0 = (k - 4) % 2 == 0 ? area.y0 + INSET : area.y1 - INSET - h;
+        }
         r.x1 = r.x0 + w;
         r.y1 = r.y0 + h;
         if (overlaps(r, avoid))
             continue;
-        long s = occ_score(o, r);
-        if (best_score < 0 || s < best_score) {
+        long sc = occ_score(o, r);
+        if (best_score < 0 || sc < best_score) {
             best = r;
-            best_score = s;
+            best_score = sc;
         }
     }
     return best;
@@ -611,7 +698,8 @@ static int load_fns(GlCtx *c, GlFns *g)
         (PFNGLRENDERBUFFERSTORAGEMULTISAMPLEPROC)proc(c, "glRenderbufferStorageMultisample");
     g->FramebufferRenderbuffer =
         (PFNGLFRAMEBUFFERRENDERBUFFERPROC)proc(c, "glFramebufferRenderbuffer");
-    g->CheckFramebufferStatus = (PFNGLCHECKFRAMEBUFFERSTATUSPROC)proc(c, "glCheckFramebufferStatus");
+    g->CheckFramebufferStatus =
+        (PFNGLCHECKFRAMEBUFFERSTATUSPROC)proc(c, "glCheckFramebufferStatus");
     g->BlitFramebuffer = (PFNGLBLITFRAMEBUFFERPROC)proc(c, "glBlitFramebuffer");
     return g->GenFramebuffers && g->DeleteFramebuffers && g->BindFramebuffer &&
            g->GenRenderbuffers && g->DeleteRenderbuffers && g->BindRenderbuffer &&
@@ -619,93 +707,164 @@ static int load_fns(GlCtx *c, GlFns *g)
            g->CheckFramebufferStatus && g->BlitFramebuffer ? 0 : -1;
 }
 
-static void rect(double x0, double y0, double x1, double y1, const unsigned char c[3], int a)
-{
-    glColor4ub(c[0], c[1], c[2], (GLubyte)a);
-    glRectf((float)x0, (float)y0, (float)x1, (float)y1);
-}
+/* Triangles with a colour per vertex, drawn with one call: llvmpipe's cost
+ * per draw call is far above its cost per triangle. */
+typedef struct Batch {
+    float *v;
+    unsigned char *c;
+    size_t n, cap;
+    int oom;
+} Batch;
 
-static void outline(RRect r, const unsigned char c[3])
+static void b_vertex(Batch *B, double x, double y, const unsigned char c[3])
 {
-    rect(r.x0, r.y0, r.x1, r.y0 + 1, c, 255);
-    rect(r.x0, r.y1 - 1, r.x1, r.y1, c, 255);
-    rect(r.x0, r.y0, r.x0 + 1, r.y1, c, 255);
-    rect(r.x1 - 1, r.y0, r.x1, r.y1, c, 255);
-}
-
-static void disc(double x, double y, double r, const unsigned char c[3])
-{
-    float v[2 * 18];
-    v[0] = (float)x;
-    v[1] = (float)y;
-    for (int k = 0; k <= 16; k++) {
-        double a = 2 * M_PI * k / 16;
-        v[2 + 2 * k] = (float)(x + r * cos(a));
-        v[3 + 2 * k] = (float)(y + r * sin(a));
+    if (B->n == B->cap) {
+        size_t cap = B->cap ? 2 * B->cap : 4096;
+        float *v2 = realloc(B->v, cap * 2 * sizeof *v2);
+        if (v2)
+            B->v = v2;
+        unsigned char *c2 = v2 ? realloc(B->c, cap * 4) : NULL;
+        if (!c2) {
+            B->oom = 1;
+            return;
+        }
+        B->c = c2;
+        B->cap = cap;
     }
-    glColor4ub(c[0], c[1], c[2], 255);
-    glVertexPointer(2, GL_FLOAT, 0, v);
-    glDrawArrays(GL_TRIANGLE_FAN, 0, 18);
+    B->v[2 * B->n] = (float)x;
+    B->v[2 * B->n + 1] = (float)y;
+    memcpy(B->c + 4 * B->n, c, 3);
+    B->c[4 * B->n + 3] = 255;
+    B->n++;
 }
 
-/* The strips of P, w px wide (a dashed line is a strip per dash).  Each
- * segment is a quad with square caps, drawn as two triangles: llvmpipe's
- * multisampled wide lines lose coverage on the sub-pixel segments a dense
- * trace is made of, and quads look the same on every GL.  A lone sample
- * becomes a w x w dot. */
-static float *quad(float *q, double x0, double y0, double x1, double y1, double h)
+/* The quad p0 p1 p3 p2 (p0-p1 and p2-p3 opposite edges). */
+static void b_quad(Batch *B, const double q[8], const unsigned char c[3])
+{
+    static const int idx[6] = { 0, 1, 2, 2, 1, 3 };
+    for (int k = 0; k < 6; k++)
+        b_vertex(B, q[2 * idx[k]], q[2 * idx[k] + 1], c);
+}
+
+static void b_rect(Batch *B, double x0, double y0, double x1, double y1, const unsigned char c[3])
+{
+    const double q[8] = { x0, y0, x1, y0, x0, y1, x1, y1 };
+    b_quad(B, q, c);
+}
+
+static void b_outline(Batch *B, RRect r, const unsigned char c[3])
+{
+    b_rect(B, r.x0, r.y0, r.x1, r.y0 + 1, c);
+    b_rect(B, r.x0, r.y1 - 1, r.x1, r.y1, c);
+    b_rect(B, r.x0, r.y0 + 1, r.x0 + 1, r.y1 - 1, c);
+    b_rect(B, r.x1 - 1, r.y0 + 1, r.x1, r.y1 - 1, c);
+}
+
+static void b_disc(Batch *B, double x, double y, double r, const unsigned char c[3])
+{
+    for (int k = 0; k < 16; k++) {
+        double a0 = 2 * M_PI * k / 16, a1 = 2 * M_PI * (k + 1) / 16;
+        b_vertex(B, x, y, c);
+        b_vertex(B, x + r * cos(a0), y + r * sin(a0), c);
+        b_vertex(B, x + r * cos(a1), y + r * sin(a1), c);
+    }
+}
+
+/* A segment h px either side of its centre line, with square caps.
+ * Traces are quads, not GL lines: llvmpipe's multisampled wide lines lose
+ * coverage on the sub-pixel segments a dense trace is made of, and quads
+ * look the same on every GL. */
+static void b_segment(Batch *B, double x0, double y0, double x1, double y1, double h,
+                      const unsigned char c[3])
 {
     double dx = x1 - x0, dy = y1 - y0, len = hypot(dx, dy);
     double ux = len > 1e-9 ? dx / len : 1, uy = len > 1e-9 ? dy / len : 0;
     double ax = x0 - ux * h, ay = y0 - uy * h, bx = x1 + ux * h, by = y1 + uy * h;
     double nx = -uy * h, ny = ux * h;
-    const double c[12] = { ax + nx, ay + ny, ax - nx, ay - ny, bx + nx, by + ny,
-                           bx + nx, by + ny, ax - nx, ay - ny, bx - nx, by - ny };
-    for (int k = 0; k < 12; k++)
-        q[k] = (float)c[k];
-    return q + 12;
+    const double q[8] = { ax + nx, ay + ny, ax - nx, ay - ny, bx + nx, by + ny, bx - nx, by - ny };
+    b_quad(B, q, c);
 }
 
-static int draw_poly(const Poly *P, const unsigned char c[3], float w)
+static void b_bars(Batch *B, const Poly *P, const unsigned char c[3], double w)
 {
-    size_t nseg = 0;
-    for (int s = 0; s < P->ns; s++)
-        nseg += P->count[s] > 1 ? (size_t)P->count[s] - 1 : 1;
-    if (nseg == 0)
-        return 0;
-    float *tri = malloc(nseg * 12 * sizeof *tri), *q = tri;
-    if (!tri)
-        return -1;
+    for (int k = 0; k < P->nbar; k++) {
+        const float *b = P->bar + 3 * k;
+        b_rect(B, b[0] - w / 2, b[1] - w / 2, b[0] + w / 2, b[2] + w / 2, c);
+    }
+}
+
+/* The strips and strokes of P, w px wide; a lone sample is a w x w dot. */
+static void b_poly(Batch *B, const Poly *P, const unsigned char c[3], double w)
+{
+    b_bars(B, P, c, w);
     for (int s = 0; s < P->ns; s++) {
         const float *v = P->v + 2 * P->start[s];
         int n = P->count[s];
         if (n == 1)
-            q = quad(q, v[0], v[1], v[0], v[1], w / 2.0);
+            b_segment(B, v[0], v[1], v[0], v[1], w / 2, c);
         for (int k = 0; k + 1 < n; k++)
-            q = quad(q, v[2 * k], v[2 * k + 1], v[2 * k + 2], v[2 * k + 3], w / 2.0);
+            b_segment(B, v[2 * k], v[2 * k + 1], v[2 * k + 2], v[2 * k + 3], w / 2, c);
     }
-    glColor4ub(c[0], c[1], c[2], 255);
-    glVertexPointer(2, GL_FLOAT, 0, tri);
-    glDrawArrays(GL_TRIANGLES, 0, (GLsizei)(nseg * 6));
-    free(tri);
-    return 0;
+}
+
+/* The same, dashed: the pattern runs on along each strip (a stroke through
+ * dense data stays solid). */
+static void b_dashed(Batch *B, const Poly *P, const float pat[4], const unsigned char c[3],
+                     double w)
+{
+    b_bars(B, P, c, w);
+    for (int s = 0; s < P->ns; s++) {
+        const float *v = P->v + 2 * P->start[s];
+        int n = P->count[s], seg = 0;
+        double left = pat[0];                 /* of the current dash or gap */
+        for (int k = 0; k + 1 < n; k++) {
+            double x0 = v[2 * k], y0 = v[2 * k + 1], x1 = v[2 * k + 2], y1 = v[2 * k + 3];
+            double len = hypot(x1 - x0, y1 - y0), done = 0;
+            while (done < len) {
+                double step = fmin(left, len - done);
+                if (seg % 2 == 0) {
+                    double u0 = done / len, u1 = (done + step) / len;
+                    b_segment(B, x0 + u0 * (x1 - x0), y0 + u0 * (y1 - y0),
+                              x0 + u1 * (x1 - x0), y0 + u1 * (y1 - y0), w / 2, c);
+                }
+                done += step;
+                left -= step;
+                if (left <= 1e-6) {
+                    seg = (seg + 1) % 4;
+                    left = pat[seg];
+                }
+            }
+        }
+    }
 }
 
 /* A short line sample of a series' style, for legends and cursor boxes. */
-static int swatch(double x0, double x1, double y, int set, const unsigned char c[3])
+static void b_swatch(Batch *B, double x0, double x1, double y, int set, const unsigned char c[3])
 {
-    Poly P = { 0 }, D = { 0 };
-    int rc = poly_add(&P, x0, y, 1) | poly_add(&P, x1, y, 0);
-    if (rc == 0 && set > 0) {
-        rc = dash_poly(&P, DASH[(set - 1) % NDASH], &D);
-        if (rc == 0)
-            rc = draw_poly(&D, c, W_HELD);
-    } else if (rc == 0) {
-        rc = draw_poly(&P, c, W_CURRENT);
-    }
+    Poly P = { 0 };
+    if (poly_add(&P, x0, y, 1) != 0 || poly_add(&P, x1, y, 0) != 0)
+        B->oom = 1;
+    else if (set > 0)
+        b_dashed(B, &P, DASH[(set - 1) % NDASH], c, W_HELD);
+    else
+        b_poly(B, &P, c, W_CURRENT);
     poly_free(&P);
-    poly_free(&D);
-    return rc;
+}
+
+static void b_draw(const Batch *B)
+{
+    if (B->n == 0)
+        return;
+    glVertexPointer(2, GL_FLOAT, 0, B->v);
+    glColorPointer(4, GL_UNSIGNED_BYTE, 0, B->c);
+    glDrawArrays(GL_TRIANGLES, 0, (GLsizei)B->n);
+}
+
+static void b_free(Batch *B)
+{
+    free(B->v);
+    free(B->c);
+    memset(B, 0, sizeof *B);
 }
 
 typedef struct Scene {
@@ -716,7 +875,10 @@ typedef struct Scene {
     Deco *deco;
 } Scene;
 
-static void gl_scene(const Scene *S)
+/* Grid under the traces; each plot's traces clipped to its area; cursors,
+ * boxes, frames and ticks over them.  Everything is opaque: no blending.
+ * 0, or -1 when out of memory. */
+static int gl_scene(const Scene *S)
 {
     const RScope *sc = S->sc;
     const RLayout *L = S->L;
@@ -728,29 +890,34 @@ static void gl_scene(const Scene *S)
     glMatrixMode(GL_MODELVIEW);
     glLoadIdentity();
     glDisable(GL_DEPTH_TEST);
-    glEnable(GL_BLEND);
-    glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+    glDisable(GL_BLEND);
     glEnableClientState(GL_VERTEX_ARRAY);
+    glEnableClientState(GL_COLOR_ARRAY);
     glClearColor(1, 1, 1, 1);
     glClear(GL_COLOR_BUFFER_BIT);
+    Batch B = { 0 };
     for (int p = 0; p < L->n_plots; p++) {
         const RBox *b = &L->box[p];
         const RRect a = b->area;
-        const RPlot *pl = &sc->plots[p];
-        /* grid */
         for (int k = 0; k < L->xt.n; k++) {
             int x = (int)floor(rnd_x(L, L->xt.v[k]));
             if (x > a.x0 && x < a.x1 - 1)
-                rect(x, a.y0, x + 1, a.y1, C_GRID, 255);
+                b_rect(&B, x, a.y0, x + 1, a.y1, C_GRID);
         }
         for (int k = 0; k < b->yt.n; k++) {
             int y = (int)floor(rnd_y(L, p, b->yt.v[k]));
             if (y > a.y0 && y < a.y1 - 1)
-                rect(a.x0, y, a.x1, y + 1, C_GRID, 255);
+                b_rect(&B, a.x0, y, a.x1, y + 1, C_GRID);
         }
-        /* traces: held runs first, the current run on top */
-        glEnable(GL_SCISSOR_TEST);
-        glScissor(a.x0, H - a.y1, a.x1 - a.x0, a.y1 - a.y0);
+    }
+    b_draw(&B);
+    int oom = B.oom;
+    glEnable(GL_SCISSOR_TEST);
+    for (int p = 0; p < L->n_plots; p++) {
+        const RRect a = L->box[p].area;
+        const RPlot *pl = &sc->plots[p];
+        B.n = 0;
+        /* held runs first, the current run on top */
         for (int pass = 0; pass < 2; pass++)
             for (int k = 0; k < pl->n; k++) {
                 const RSeries *s = &pl->s[k];
@@ -760,68 +927,74 @@ static void gl_scene(const Scene *S)
                 int dashed;
                 rnd_series_rgb(pl, k, c, &dashed);
                 const Poly *P = &S->poly[S->first[p] + k];
-                if (dashed) {
-                    Poly D = { 0 };
-                    if (dash_poly(P, DASH[(s->set - 1) % NDASH], &D) == 0)
-                        draw_poly(&D, c, W_HELD);
-                    poly_free(&D);
-                } else {
-                    draw_poly(P, c, W_CURRENT);
-                }
+                if (dashed)
+                    b_dashed(&B, P, DASH[(s->set - 1) % NDASH], c, W_HELD);
+                else
+                    b_poly(&B, P, c, W_CURRENT);
             }
+        glScissor(a.x0, H - a.y1, a.x1 - a.x0, a.y1 - a.y0);
+        b_draw(&B);
+        oom |= B.oom;
+    }
+    glDisable(GL_SCISSOR_TEST);
+    B.n = 0;
+    for (int p = 0; p < L->n_plots; p++) {
+        const RBox *b = &L->box[p];
+        const RRect a = b->area;
+        const RPlot *pl = &sc->plots[p];
+        const Deco *d = &S->deco[p];
         /* cursors and their points on every trace */
         for (int q = 0; q < sc->n_cursors; q++) {
             double xc = rnd_x(L, sc->cursor[q]);
             if (xc < a.x0 || xc > a.x1)
                 continue;
             int x = (int)floor(xc);
-            rect(x, a.y0, x + 1, a.y1, C_CURSOR, 255);
+            b_rect(&B, x, a.y0, x + 1, a.y1, C_CURSOR);
             for (int k = 0; k < pl->n; k++) {
                 double v = value_at(&pl->s[k], sc->cursor[q]);
                 if (!isfinite(v) || v < b->ymin || v > b->ymax)
                     continue;
                 unsigned char c[3];
                 rnd_series_rgb(pl, k, c, NULL);
-                disc(x + 0.5, rnd_y(L, p, v), 4, C_WHITE);
-                disc(x + 0.5, rnd_y(L, p, v), 3, c);
+                b_disc(&B, x + 0.5, rnd_y(L, p, v), 4, C_WHITE);
+                b_disc(&B, x + 0.5, rnd_y(L, p, v), 3, c);
             }
         }
-        glDisable(GL_SCISSOR_TEST);
-        /* legend */
-        const Deco *d = &S->deco[p];
         if (b->legend.x1 > b->legend.x0) {
-            rect(b->legend.x0, b->legend.y0, b->legend.x1, b->legend.y1, C_WHITE, 235);
-            outline(b->legend, C_BOXLINE);
+            b_rect(&B, b->legend.x0, b->legend.y0, b->legend.x1, b->legend.y1, C_WHITE);
+            b_outline(&B, b->legend, C_BOXLINE);
             for (int k = 0; k < d->legend_rows; k++) {
+                if (k == d->legend_rows - 1 && d->legend_rows < pl->n)
+                    break;                              /* the "... more" row */
                 unsigned char c[3];
                 rnd_series_rgb(pl, k, c, NULL);
                 double y = b->legend.y0 + 5 + k * ROW + ROW / 2.0;
-                swatch(b->legend.x0 + 8, b->legend.x0 + 32, y, pl->s[k].set, c);
+                b_swatch(&B, b->legend.x0 + 9, b->legend.x0 + 31, y, pl->s[k].set, c);
             }
         }
         if (b->cursors.x1 > b->cursors.x0) {
-            rect(b->cursors.x0, b->cursors.y0, b->cursors.x1, b->cursors.y1, C_WHITE, 235);
-            outline(b->cursors, C_BOXLINE);
-            int head = sc->n_cursors == 2;
+            b_rect(&B, b->cursors.x0, b->cursors.y0, b->cursors.x1, b->cursors.y1, C_WHITE);
+            b_outline(&B, b->cursors, C_BOXLINE);
+            const int head = 1;                     /* the row of column titles */
             for (int k = 0; k < d->cur_rows; k++) {
                 unsigned char c[3];
                 rnd_series_rgb(pl, k, c, NULL);
                 double y = b->cursors.y0 + 5 + (k + head) * ROW + ROW / 2.0;
-                swatch(b->cursors.x0 + 8, b->cursors.x0 + 24, y, pl->s[k].set, c);
+                b_swatch(&B, b->cursors.x0 + 9, b->cursors.x0 + 23, y, pl->s[k].set, c);
             }
         }
         /* frame and ticks */
-        outline((RRect){ a.x0 - 1, a.y0 - 1, a.x1 + 1, a.y1 + 1 }, C_FRAME);
+        b_outline(&B, (RRect){ a.x0 - 1, a.y0 - 1, a.x1 + 1, a.y1 + 1 }, C_FRAME);
         for (int k = 0; k < b->yt.n; k++) {
             int y = (int)floor(rnd_y(L, p, b->yt.v[k]));
             if (y >= a.y0 - 1 && y <= a.y1)
-                rect(a.x0 - 6, y, a.x0 - 1, y + 1, C_FRAME, 255);
+                b_rect(&B, a.x0 - 6, y, a.x0 - 1, y + 1, C_FRAME);
         }
         if (p == L->n_plots - 1)
             for (int k = 0; k < L->xt.n; k++) {
                 int x = (int)floor(rnd_x(L, L->xt.v[k]));
                 if (x >= a.x0 - 1 && x <= a.x1)
-                    rect(x, a.y1 + 1, x + 1, a.y1 + 6, C_FRAME, 255);
+                    b_rect(&B, x, a.y1 + 1, x + 1, a.y1 + 6, C_FRAME);
             }
     }
     /* cursor tags above the top plot */
@@ -831,9 +1004,13 @@ static void gl_scene(const Scene *S)
         if (xc < a.x0 || xc > a.x1)
             continue;
         int x = (int)floor(xc);
-        rect(x - 8, a.y0 - 19, x + 9, a.y0 - 2, C_CURSOR, 255);
-        rect(x, a.y0 - 2, x + 1, a.y0, C_CURSOR, 255);
+        b_rect(&B, x - 8, a.y0 - 19, x + 9, a.y0 - 2, C_CURSOR);
+        b_rect(&B, x, a.y0 - 2, x + 1, a.y0, C_CURSOR);
     }
+    b_draw(&B);
+    oom |= B.oom;
+    b_free(&B);
+    return oom ? -1 : 0;
 }
 
 /* Draw the scene into im (RGB, top-down). */
@@ -862,9 +1039,11 @@ static int gl_pass(const Scene *S, RImg *im, char *err, size_t errlen)
     int samples = max_samples < 4 ? max_samples : 4;
     if ((double)W * H > 16e6)
         samples = 0;
+    /* fb[0] multisampled, drawn into; fb[1] its resolution, read back.
+     * Without multisampling fb[1] is drawn into directly. */
     g.GenFramebuffers(2, fb);
     g.GenRenderbuffers(2, rb);
-    for (int k = 0; k < 2; k++) {
+    for (int k = samples > 0 ? 0 : 1; k < 2; k++) {
         g.BindFramebuffer(GL_FRAMEBUFFER, fb[k]);
         g.BindRenderbuffer(GL_RENDERBUFFER, rb[k]);
         g.RenderbufferStorageMultisample(GL_RENDERBUFFER, k == 0 ? samples : 0, GL_RGBA8, W, H);
@@ -875,11 +1054,16 @@ static int gl_pass(const Scene *S, RImg *im, char *err, size_t errlen)
             goto done;
         }
     }
-    g.BindFramebuffer(GL_FRAMEBUFFER, fb[0]);
-    gl_scene(S);
-    g.BindFramebuffer(GL_READ_FRAMEBUFFER, fb[0]);
-    g.BindFramebuffer(GL_DRAW_FRAMEBUFFER, fb[1]);
-    g.BlitFramebuffer(0, 0, W, H, 0, 0, W, H, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+    g.BindFramebuffer(GL_FRAMEBUFFER, fb[samples > 0 ? 0 : 1]);
+    if (gl_scene(S) != 0) {
+        seterr(err, errlen, "out of memory");
+        goto done;
+    }
+    if (samples > 0) {
+        g.BindFramebuffer(GL_READ_FRAMEBUFFER, fb[0]);
+        g.BindFramebuffer(GL_DRAW_FRAMEBUFFER, fb[1]);
+        g.BlitFramebuffer(0, 0, W, H, 0, 0, W, H, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+    }
     g.BindFramebuffer(GL_READ_FRAMEBUFFER, fb[1]);
     rgba = malloc((size_t)W * (size_t)H * 4);
     im->px = malloc((size_t)W * (size_t)H * 3);
@@ -1000,7 +1184,8 @@ static void text_pass(const Scene *S, RFont *f, RImg *im)
             int h = b->area.y1 - b->area.y0;
             fit_text(f, PX_LABEL, pl->ylabel, h, buf, sizeof buf);
             int w = rf_width(f, PX_LABEL, buf);
-            rf_draw(f, im, PX_LABEL, 12 + rf_ascent(f, PX_LABEL), (b->area.y0 + b->area.y1) / 2 + w / 2,
+            rf_draw(f, im, PX_LABEL, 12 + rf_ascent(f, PX_LABEL),
+                    (b->area.y0 + b->area.y1) / 2 + w / 2,
                     buf, C_TEXT, 1);
         }
         const Deco *d = &S->deco[p];
@@ -1015,16 +1200,14 @@ static void text_pass(const Scene *S, RFont *f, RImg *im)
             }
         }
         if (b->cursors.x1 > b->cursors.x0) {
-            int head = sc->n_cursors == 2, ncol = head ? 3 : 1;
+            const int head = 1, ncol = sc->n_cursors == 2 ? 3 : 1;
             int x_name = b->cursors.x0 + 30;
             int x_val = x_name + (d->show_names ? d->name_w + 12 : 0);
-            if (head) {
-                static const char *const hd[3] = { "Cursor 1", "Cursor 2", "\u0394" };
-                for (int c = 0; c < 3; c++) {
-                    int w = rf_width(f, PX_BOX, hd[c]);
-                    rf_draw(f, im, PX_BOX, x_val + (c + 1) * d->val_w + c * 12 - w,
-                            b->cursors.y0 + 5 + ROW / 2 + digit_mid + 1, hd[c], C_TEXT, 0);
-                }
+            static const char *const hd[3] = { "Cursor 1", "Cursor 2", "\u0394" };
+            for (int c = 0; c < ncol; c++) {
+                int w = rf_width(f, PX_BOX, hd[c]);
+                rf_draw(f, im, PX_BOX, x_val + (c + 1) * d->val_w + c * 12 - w,
+                        b->cursors.y0 + 5 + ROW / 2 + digit_mid + 1, hd[c], C_TEXT, 0);
             }
             for (int k = 0; k < d->cur_rows; k++) {
                 int base = b->cursors.y0 + 5 + (k + head) * ROW + ROW / 2 + digit_mid + 1;
@@ -1089,7 +1272,7 @@ static int decorate(const Scene *S, RFont *f, RLayout *L)
             }
         }
         if (sc->n_cursors > 0 && pl->n > 0) {
-            int head = sc->n_cursors == 2;
+            const int head = 1, two = sc->n_cursors == 2, ncol = two ? 3 : 1;
             d->val = calloc((size_t)pl->n, sizeof *d->val);
             if (!d->val) {
                 free(o.c);
@@ -1097,16 +1280,16 @@ static int decorate(const Scene *S, RFont *f, RLayout *L)
             }
             d->cur_rows = pl->n + head <= max_rows ? pl->n : max_rows - head;
             d->show_names = pl->n > 1;
-            d->val_w = head ? rf_width(f, PX_BOX, "Cursor 2") : 0;
+            d->val_w = rf_width(f, PX_BOX, "Cursor 2");
             for (int k = 0; k < d->cur_rows; k++) {
                 double v1 = value_at(&pl->s[k], sc->cursor[0]);
                 value_text(v1, d->val[k][0], sizeof d->val[k][0]);
-                if (head) {
+                if (two) {
                     double v2 = value_at(&pl->s[k], sc->cursor[1]);
                     value_text(v2, d->val[k][1], sizeof d->val[k][1]);
                     value_text(v2 - v1, d->val[k][2], sizeof d->val[k][2]);
                 }
-                for (int c = 0; c < (head ? 3 : 1); c++) {
+                for (int c = 0; c < ncol; c++) {
                     int w = rf_width(f, PX_BOX, d->val[k][c]);
                     d->val_w = w > d->val_w ? w : d->val_w;
                 }
@@ -1115,7 +1298,6 @@ static int decorate(const Scene *S, RFont *f, RLayout *L)
                     d->name_w = w > d->name_w ? w : d->name_w;
                 }
             }
-            int ncol = head ? 3 : 1;
             int w = 30 + (d->show_names ? d->name_w + 12 : 0) + ncol * d->val_w +
                     (ncol - 1) * 12 + 10;
             int h = 5 + (d->cur_rows + head) * ROW + 4;

@@ -196,10 +196,13 @@ double meas_period(const double *t, const double *y, size_t n)
         if (r[i] > hi)
             hi = r[i];
     }
-    double delta = 0.02 * (hi - lo);
+    double delta = 0.02 * (hi - lo), scale = 0;
+    for (size_t i = 0; i < n; i++)
+        scale = fmax(scale, fabs(y[i]));
     double first = NAN, last = NAN;
     long count = 0;
-    if (delta > 0 && isfinite(delta)) {
+    /* what is left of a straight line is rounding, not an oscillation */
+    if (delta > 1e-11 * scale && isfinite(delta)) {
         int want_max = 1;
         double mx = r[0], mn = r[0];
         size_t mxi = 0;
@@ -354,11 +357,17 @@ int meas_fft(const double *t, const double *y, size_t n, int k, double *freq, do
     if (n < 4 || k < 1 || !(t[n - 1] > t[0]))
         return 0;
     double T = t[n - 1] - t[0];
+    /* samples already equally spaced (fixed-step output) are used as they
+     * are: resampling by linear interpolation would shave the crests */
+    int uniform = n <= (1u << 22);
+    for (size_t i = 1; i < n && uniform; i++)
+        uniform = fabs((t[i] - t[i - 1]) - T / (double)(n - 1)) <= 1e-9 * T / (double)(n - 1);
     size_t N = n < 1024 ? 1024 : n;
     if (N > (1u << 22))
         N = 1u << 22;
-    N = nice_size(N);
-    double dt = T / (double)N;
+    N = uniform ? n : nice_size(N);
+    double dt = uniform ? T / (double)(n - 1) : T / (double)N;
+    double TN = dt * (double)N;            /* the record length the bins divide */
     double *x = fftw_malloc(N * sizeof *x);
     fftw_complex *X = fftw_malloc((N / 2 + 1) * sizeof *X);
     double *raw = malloc(N * sizeof *raw);
@@ -425,7 +434,7 @@ int meas_fft(const double *t, const double *y, size_t n, int k, double *freq, do
             d = -0.5;
         if (d > 0.5)
             d = 0.5;
-        freq[q] = ((double)m + d) / T;
+        freq[q] = ((double)m + d) / TN;
     }
     if (kk > 0 && fit_amplitudes(raw, N, dt, freq, kk, amp) != 0)
         goto done;
@@ -438,8 +447,13 @@ int meas_fft(const double *t, const double *y, size_t n, int k, double *freq, do
             freq[b - 1] = tf;
             amp[b - 1] = ta;
         }
+    double scale = 0;
+    for (size_t j = 0; j < n; j++)
+        scale = fmax(scale, fabs(y[j]));
     while (kk > 1 && !(amp[kk - 1] > 1e-9 * amp[0]))
         kk--;
+    if (kk > 0 && !(amp[0] > 1e-11 * scale))
+        kk = 0;                            /* rounding noise of a smooth trace */
     found = kk;
 done:
     fftw_free(x);

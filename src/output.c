@@ -57,7 +57,7 @@ typedef struct Built {
     RPlot   *plot;
     RSeries *ser;         /* all series of all plots                        */
     int      n_ser;
-    char   **own;         /* strings and columns to free                     */
+    void   **own;         /* strings and columns to free                     */
     int      n_own, cap_own;
     const char **row;     /* stdout name of each series ("Run 1: heading")  */
 } Built;
@@ -68,7 +68,7 @@ static void *own(Built *b, void *p)
         return NULL;
     if (b->n_own == b->cap_own) {
         int cap = b->cap_own ? 2 * b->cap_own : 64;
-        char **o2 = realloc(b->own, (size_t)cap * sizeof *o2);
+        void **o2 = realloc(b->own, (size_t)cap * sizeof *o2);
         if (!o2) {
             free(p);
             return NULL;

@@ -348,12 +348,13 @@ static char *read_field(Cur *c, int *eor, char *err, size_t errlen)
         return NULL;
     }
     const char *start = c->p;
+    int line0 = c->line, col0 = cur_col(c, start);
     if (c->p < c->end && *c->p == '"') {
         c->p++;
         for (;;) {
             if (c->p >= c->end) {
-                seterr(err, errlen, "%s:%d:%d: unterminated quoted field", c->name,
-                       c->line, cur_col(c, start));
+                seterr(err, errlen, "%s:%d:%d: unterminated quoted field", c->name, line0,
+                       col0);
                 free(out);
                 return NULL;
             }

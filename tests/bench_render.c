@@ -4,6 +4,9 @@
  *   bench_render [N] [OUT.png]      (default 15, /tmp/flange_bench_render.png)
  * Build: link with the render objects or build/libflange-render.so.
  * SPDX-License-Identifier: MIT */
+#ifndef _GNU_SOURCE
+#define _GNU_SOURCE          /* M_PI, clock_gettime under -std=c11 */
+#endif
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>

@@ -1,0 +1,484 @@
+/* test_holds.c: scope CSV files (bit-exact round trip, quoting, every read
+ * error with its position), atomic writes, held sets (save, replace, drop,
+ * clear, order, matching, stale sets, damaged files), and out_write without
+ * pictures (files, cursor readings, renderer errors).
+ * SPDX-License-Identifier: MIT */
+#include "minitest.h"
+
+#include <fcntl.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "holds.h"
+#include "output.h"
+#include "trace.h"
+
+static char tmp[64];
+
+static void path(char *buf, size_t n, const char *rel)
+{
+    snprintf(buf, n, "%s/%s", tmp, rel);
+}
+
+static int exists(const char *rel)
+{
+    char p[256];
+    path(p, sizeof p, rel);
+    struct stat st;
+    return stat(p, &st) == 0;
+}
+
+static void put_file(const char *rel, const char *text)
+{
+    char p[256];
+    path(p, sizeof p, rel);
+    FILE *f = fopen(p, "w");
+    fputs(text, f);
+    fclose(f);
+}
+
+/* A scope with plots "Speed [rad/s]" (one column) and "Currents" (ia, ib). */
+static void make_scope(ScopeRec *s, const char *path_, size_t n, double gain)
+{
+    memset(s, 0, sizeof *s);
+    s->path = strdup(path_);
+    s->stem = strdup(path_);
+    for (char *c = s->stem; *c; c++)
+        if (*c == '/')
+            *c = '.';
+    s->model = strdup("drive");
+    s->n_plots = 2;
+    s->plot = calloc(2, sizeof *s->plot);
+    s->plot[0] = (ScopePlot){ strdup("Speed [rad/s]"), 0, 1, NAN, NAN };
+    s->plot[1] = (ScopePlot){ strdup("Currents"), 1, 2, -2, 2 };
+    s->n_cols = 3;
+    s->col = calloc(3, sizeof *s->col);
+    s->col[0] = strdup("Speed [rad/s]");
+    s->col[1] = strdup("Currents:ia");
+    s->col[2] = strdup("Currents:ib");
+    for (size_t i = 0; i < n; i++) {
+        double t = 0.01 * (double)i;
+        double row[3] = { gain * t, sin(t), cos(t) };
+        trace_append(s, t, row);
+    }
+}
+
+/*---- CSV ----*/
+
+static void test_csv_roundtrip(void)
+{
+    ScopeRec s = { 0 };
+    s.path = strdup("Sub/Scope");
+    s.stem = strdup("Sub.Scope");
+    s.n_cols = 4;
+    s.col = calloc(4, sizeof *s.col);
+    s.col[0] = strdup("plain");
+    s.col[1] = strdup("with, comma:x");
+    s.col[2] = strdup("say \"hi\"[1]");
+    s.col[3] = strdup(" padded");
+    uint64_t seed = 88172645463325252ull;
+    static const double special[] = { 0.1, -0.0, 5e-324, 1.7976931348623157e308, -1e-310,
+                                      1.0 / 3, 123456789012345678.0, 2.5e-8 };
+    size_t n = 2000;
+    for (size_t i = 0; i < n; i++) {
+        double row[4];
+        for (int k = 0; k < 4; k++) {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            uint64_t bits = seed;
+            double v;
+            memcpy(&v, &bits, sizeof v);
+            if (!isfinite(v))
+                v = (double)(seed >> 11) * 0x1p-53;
+            row[k] = i < 8 ? special[(i + (size_t)k) % 8] : v;
+        }
+        CHECK(trace_append(&s, 1e-3 * (double)i / 3, row) == 0);
+    }
+    CHECK(s.cap >= s.n && s.n == n);
+    char err[512] = "";
+    CHECK(trace_write_csv(&s, tmp, err, sizeof err) == 0);
+    char p[256];
+    path(p, sizeof p, "Sub.Scope.csv");
+    ScopeRec r;
+    CHECK(trace_read_csv(p, &r, err, sizeof err) == 0);
+    CHECK(r.n == n && r.n_cols == 4);
+    int same = r.n == n && r.n_cols == 4 && memcmp(r.t, s.t, n * sizeof *s.t) == 0 &&
+               memcmp(r.y, s.y, n * 4 * sizeof *s.y) == 0;
+    CHECK(same);                                       /* bit for bit, -0 included */
+    for (int k = 0; k < 4 && r.n_cols == 4; k++)
+        CHECK_STR(r.col[k], s.col[k]);
+    CHECK_STR(r.stem, "Sub.Scope");
+    /* plots from the headings: "plain", "with, comma", "say "hi"", " padded" */
+    CHECK(r.n_plots == 4);
+    if (r.n_plots == 4) {
+        CHECK_STR(r.plot[1].label, "with, comma");
+        CHECK_STR(r.plot[2].label, "say \"hi\"");
+        CHECK(isnan(r.plot[0].ymin) && isnan(r.plot[0].ymax));
+    }
+    /* the header as RFC 4180 writes it */
+    FILE *f = fopen(p, "r");
+    char line[256] = "";
+    CHECK(f && fgets(line, sizeof line, f));
+    if (f)
+        fclose(f);
+    CHECK_STR(line, "time,plain,\"with, comma:x\",\"say \"\"hi\"\"[1]\",\" padded\"\n");
+    /* shortest round-trip numbers: 0.1 is written as 0.1 */
+    char buf[40];
+    trace_fmt_double(buf, sizeof buf, 0.1);
+    CHECK_STR(buf, "0.1");
+    trace_fmt_double(buf, sizeof buf, 1.0 / 3);
+    CHECK_STR(buf, "0.3333333333333333");
+    trace_fmt_double(buf, sizeof buf, -INFINITY);
+    CHECK_STR(buf, "-inf");
+    trace_free(&r);
+    trace_free(&s);
+    CHECK(s.n == 0 && s.t == NULL);
+}
+
+static void test_plot_of(void)
+{
+    char b[64];
+    CHECK_STR(trace_plot_of("Currents:ia", b, sizeof b), "Currents");
+    CHECK_STR(trace_plot_of("Currents[2]", b, sizeof b), "Currents");
+    CHECK_STR(trace_plot_of("Speed [rad/s]", b, sizeof b), "Speed [rad/s]");
+    CHECK_STR(trace_plot_of("Speed [rad/s][12]", b, sizeof b), "Speed [rad/s]");
+    CHECK_STR(trace_plot_of("Speed [rad/s]:w", b, sizeof b), "Speed [rad/s]");
+    CHECK_STR(trace_plot_of("x[]", b, sizeof b), "x[]");
+    CHECK_STR(trace_plot_of("abcdef", b, 4), "abc");
+}
+
+static void read_error(const char *text, const char *want)
+{
+    put_file("bad.csv", text);
+    char p[256], err[512] = "";
+    path(p, sizeof p, "bad.csv");
+    ScopeRec r;
+    CHECK(trace_read_csv(p, &r, err, sizeof err) == -1);
+    CHECK_HAS(err, want);
+    CHECK_HAS(err, "bad.csv");
+}
+
+static void test_csv_errors(void)
+{
+    read_error("", "bad.csv: no header row (empty file)");
+    read_error("time,a\n0,1\n1,2,3\n", "bad.csv:3:5: more fields than the 2 of the header row");
+    read_error("time,a,b\n0,1,2\n1,2\n", "bad.csv:3: 2 fields, the header row has 3");
+    read_error("time,a\n0,1\n1,abc\n", "bad.csv:3:3: not a number: 'abc'");
+    read_error("time,a\n0,1\n2,1\n1,1\n", "bad.csv:4:1: time goes backwards");
+    read_error("time,\"a\n", "bad.csv:1:6: unterminated quoted field");
+    read_error("time,\"a\"b\n", "bad.csv:1:9: text after a closing quote");
+    read_error("time,a\nnan,1\n", "bad.csv:2:1: time is not a number");
+    char err[512] = "";
+    ScopeRec r;
+    CHECK(trace_read_csv("/nonexistent/none.csv", &r, err, sizeof err) == -1);
+    CHECK_HAS(err, "/nonexistent/none.csv: cannot open: No such file or directory");
+    /* CRLF, a byte order mark, blank lines, a quoted heading with a newline,
+     * columns of one plot apart (regrouped) */
+    put_file("ok.csv",
+             "\xEF\xBB\xBFtime,\"two\nlines\",c:x,d,c:y\r\n0,1,2,3,4\r\n\r\n1,5,6,7,8\r\n");
+    char p[256];
+    path(p, sizeof p, "ok.csv");
+    CHECK(trace_read_csv(p, &r, err, sizeof err) == 0);
+    CHECK(r.n == 2 && r.n_cols == 4 && r.n_plots == 3);
+    if (r.n_plots == 3 && r.n == 2) {
+        CHECK_STR(r.col[0], "two\nlines");
+        CHECK_STR(r.plot[1].label, "c");
+        CHECK(r.plot[1].col0 == 1 && r.plot[1].width == 2);
+        CHECK_STR(r.col[2], "c:y");
+        CHECK_NEAR(r.y[1 * 4 + 2], 8, 0);         /* c:y moved next to c:x */
+        CHECK_NEAR(r.y[1 * 4 + 3], 7, 0);
+    }
+    trace_free(&r);
+}
+
+static void test_atomic(void)
+{
+    char p[256], err[512] = "";
+    path(p, sizeof p, "deep/er/file.txt");
+    CHECK(write_atomic(p, "hello", 5, err, sizeof err) == 0);
+    CHECK(write_atomic(p, "bye", 3, err, sizeof err) == 0);
+    FILE *f = fopen(p, "r");
+    char b[16] = "";
+    CHECK(f && fread(b, 1, sizeof b - 1, f) == 3);
+    if (f)
+        fclose(f);
+    CHECK_STR(b, "bye");
+    /* a path through a regular file cannot be made */
+    path(p, sizeof p, "deep/er/file.txt/x.csv");
+    CHECK(write_atomic(p, "x", 1, err, sizeof err) == -1);
+    CHECK_HAS(err, "x.csv: cannot create directory");
+    CHECK_HAS(err, "Not a directory");
+}
+
+/*---- Held sets ----*/
+
+static void test_holds(void)
+{
+    ScopeRec s[2];
+    make_scope(&s[0], "Scope", 50, 1);
+    make_scope(&s[1], "Drive/Currents", 30, 1);
+    char err[512] = "";
+    CHECK(holds_save(tmp, "Run 10", s, 2, err, sizeof err) == 0);
+    CHECK(holds_save(tmp, "Run 2", s, 1, err, sizeof err) == 0);
+    CHECK(holds_save(tmp, ".odd/label", s, 1, err, sizeof err) == -1);
+    CHECK_HAS(err, "may not contain '/'");
+    CHECK(holds_save(tmp, "", s, 1, err, sizeof err) == -1);
+    CHECK(holds_save(tmp, "a.b %x", s, 1, err, sizeof err) == 0);
+    CHECK(exists("holds/Run 10.hold") && exists("holds/a.b %25x.hold"));
+
+    DiagList d = { 0 };
+    char *msg = NULL;
+    size_t mlen = 0;
+    d.out = open_memstream(&msg, &mlen);
+    HeldSet *h;
+    int n;
+    CHECK(holds_load(tmp, 1, NULL, &h, &n, &d) == 0);
+    CHECK(n == 3);
+    if (n == 3) {
+        /* natural order: "Run 2" before "Run 10" */
+        CHECK_STR(h[0].label, "Run 2");
+        CHECK_STR(h[1].label, "Run 10");
+        CHECK_STR(h[2].label, "a.b %x");
+        CHECK(h[1].n_scope == 2 && strlen(h[1].created) == 20);
+        const ScopeRec *c = holds_scope(&h[1], "Drive/Currents");
+        CHECK(c != NULL);
+        if (c) {
+            CHECK(c->n == 30 && c->n_cols == 3 && c->n_plots == 2);
+            CHECK_STR(c->stem, "Drive.Currents");
+            CHECK_STR(c->model, "drive");
+            int p = holds_plot(c, "Currents");
+            CHECK(p == 1);
+            if (p == 1) {
+                CHECK(c->plot[1].col0 == 1 && c->plot[1].width == 2);
+                CHECK_NEAR(c->plot[1].ymin, -2, 0);
+                CHECK_NEAR(c->plot[1].ymax, 2, 0);
+            }
+            CHECK(memcmp(c->y, s[1].y, 30 * 3 * sizeof(double)) == 0);
+        }
+        CHECK(holds_scope(&h[0], "Drive/Currents") == NULL);
+        CHECK(holds_plot(&s[0], "Voltage") == -1);
+    }
+    holds_free(h, n);
+    /* skipping the label being held now */
+    CHECK(holds_load(tmp, 1, "Run 10", &h, &n, &d) == 0);
+    CHECK(n == 2);
+    holds_free(h, n);
+
+    /* replacing a label keeps one file, with the new data */
+    ScopeRec s2;
+    make_scope(&s2, "Scope", 7, 3);
+    CHECK(holds_save(tmp, "Run 2", &s2, 1, err, sizeof err) == 0);
+    CHECK(holds_load(tmp, 0, NULL, &h, &n, &d) == 0);   /* a listing: counts only */
+    CHECK(n == 3);
+    if (n == 3) {
+        CHECK_STR(h[0].label, "Run 2");
+        CHECK(h[0].n_scope == 1 && h[0].scope[0].n == 7 && h[0].scope[0].t == NULL);
+        CHECK_STR(h[1].scope[1].path, "Drive/Currents");
+        CHECK(h[1].scope[1].n == 30);
+    }
+    holds_free(h, n);
+
+    /* stale sets: a scope that is gone, a plot that was renamed */
+    ScopeRec cur;
+    make_scope(&cur, "Scope", 5, 1);
+    free(cur.plot[0].label);
+    cur.plot[0].label = strdup("Speed [rad/sec]");
+    CHECK(holds_load(tmp, 1, NULL, &h, &n, &d) == 0);
+    fflush(d.out);
+    size_t before = mlen;
+    int w = holds_report_stale(h, n, &cur, 1, &d);
+    fflush(d.out);
+    const char *rep = msg + before;
+    CHECK(w == 4);           /* Run 2: Speed; Run 10: Speed, Drive/Currents; a.b: Speed */
+    CHECK_HAS(rep, "Run 10.hold: warning: held set 'Run 10': scope 'Drive/Currents' is not in "
+                   "this run; its held traces are not drawn");
+    CHECK_HAS(rep, "held set 'Run 2': scope 'Scope' has no plot 'Speed [rad/s]' any more");
+    CHECK_HAS(rep, "hint: renamed to 'Speed [rad/sec]'?");
+    holds_free(h, n);
+
+    /* a damaged file is reported and left out */
+    put_file("holds/broken.hold", "label: broken\ncreated: x\nscopes: 1\ncontains: 3: Scope\n"
+             "scope: Scope\nstem: Scope\nmodel: m\nplot: 0 1 nan nan a\ndata: 3\ntime,a\n0,1\n");
+    before = mlen;
+    CHECK(holds_load(tmp, 1, NULL, &h, &n, &d) == 0);
+    fflush(d.out);
+    CHECK(n == 3);
+    CHECK_HAS(msg + before, "broken.hold:9: warning: 1 rows of data, 3 declared (a damaged "
+                            "file?)");
+    CHECK_HAS(msg + before, "--drop LABEL` removes it");
+    holds_free(h, n);
+    CHECK(holds_drop(tmp, "broken", err, sizeof err) == 0);
+
+    /* drop and clear */
+    CHECK(holds_drop(tmp, "Run 2", err, sizeof err) == 0);
+    CHECK(!exists("holds/Run 2.hold"));
+    CHECK(holds_drop(tmp, "Run 2", err, sizeof err) == -1);
+    CHECK_HAS(err, "no held set 'Run 2'");
+    int cleared = 0;
+    CHECK(holds_clear(tmp, &cleared, err, sizeof err) == 0);
+    CHECK(cleared == 2);
+    CHECK(!exists("holds"));
+    CHECK(holds_load(tmp, 1, NULL, &h, &n, &d) == 0 && n == 0);
+    fclose(d.out);
+    free(msg);
+    trace_free(&s[0]);
+    trace_free(&s[1]);
+    trace_free(&s2);
+    trace_free(&cur);
+}
+
+/*---- out_write without pictures ----*/
+
+static int capture_begin(char *name)
+{
+    fflush(stdout);
+    int fd = mkstemp(name), saved = dup(1);
+    dup2(fd, 1);
+    close(fd);
+    return saved;
+}
+
+static void capture_end(int saved, const char *name, char *buf, size_t n)
+{
+    fflush(stdout);
+    dup2(saved, 1);
+    close(saved);
+    FILE *f = fopen(name, "r");
+    size_t k = f ? fread(buf, 1, n - 1, f) : 0;
+    buf[k] = 0;
+    if (f)
+        fclose(f);
+    unlink(name);
+}
+
+static void test_out_write(void)
+{
+    ScopeRec s[2];
+    make_scope(&s[0], "Scope", 101, 1);
+    make_scope(&s[1], "Drive/Currents", 101, 2);
+    char dir[256];
+    path(dir, sizeof dir, "out/run");
+    DiagList d = { 0 };
+    char *msg = NULL;
+    size_t mlen = 0;
+    d.out = open_memstream(&msg, &mlen);
+    OutOpts o = { .png = 0, .hold = "Run 1", .t0 = NAN, .t1 = NAN };
+    CHECK(out_write(s, 2, dir, &o, &d) == 0);
+    CHECK(exists("out/run/Scope.csv") && exists("out/run/Drive.Currents.csv"));
+    CHECK(exists("out/run/holds/Run 1.hold"));
+    CHECK(!exists("out/run/Scope.png"));
+
+    /* cursors: the readings of the current run and of every held set */
+    s[0].y[100 * 3] = 99;                           /* current differs from Run 1 */
+    OutOpts oc = { .png = 0, .t0 = NAN, .t1 = NAN, .n_cursors = 2, .cursor = { 0.5, 1.0 } };
+    char name[] = "/tmp/th_outXXXXXX", out[8192];
+    int saved = capture_begin(name);
+    int rc = out_write(s, 1, dir, &oc, &d);
+    capture_end(saved, name, out, sizeof out);
+    CHECK(rc == 0);
+    CHECK_HAS(out, "Scope: cursors at t1 = 0.5 s, t2 = 1 s (dt = 0.5 s, 1/dt = 2 Hz)");
+    CHECK_HAS(out, "Speed [rad/s]");
+    CHECK_HAS(out, "Run 1: Currents:ib");
+    /* Speed at 0.5 is 0.5; at 1.0 the current run was changed to 99 */
+    CHECK_HAS(out, "\n  Speed [rad/s]                    0.5              99            98.5\n");
+    CHECK_HAS(out, "\n  Run 1: Speed [rad/s]             0.5               1             0.5\n");
+    /* only Scope ran this time: Run 1's Drive/Currents is stale */
+    fflush(d.out);
+    CHECK_HAS(msg, "held set 'Run 1': scope 'Drive/Currents' is not in this run");
+
+    /* a renderer that cannot be loaded: a clear error naming it */
+    setenv("FLANGE_RENDER", "/nonexistent/libflange-render.so", 1);
+    OutOpts op = { .png = 1, .t0 = NAN, .t1 = NAN };
+    size_t before = mlen;
+    CHECK(out_write(s, 1, dir, &op, &d) == -1);
+    fflush(d.out);
+    CHECK_HAS(msg + before, "/nonexistent/libflange-render.so: error: cannot load the renderer: ");
+    CHECK_HAS(msg + before, "or run with --no-png");
+    unsetenv("FLANGE_RENDER");
+
+    /* a bad hold label is refused before anything is written */
+    OutOpts ob = { .png = 0, .hold = "a/b", .t0 = NAN, .t1 = NAN };
+    char d2[256];
+    path(d2, sizeof d2, "out/never");
+    CHECK(out_write(s, 1, d2, &ob, &d) == -1);
+    CHECK(!exists("out/never"));
+    /* an output folder that cannot be made */
+    path(d2, sizeof d2, "out/run/Scope.csv/sub");
+    before = mlen;
+    OutOpts on = { .png = 0, .t0 = NAN, .t1 = NAN };
+    CHECK(out_write(s, 1, d2, &on, &d) == -1);
+    fflush(d.out);
+    CHECK_HAS(msg + before, "Scope.csv: error: cannot create directory");
+
+    /* out_report places positions */
+    before = mlen;
+    out_report(&d, 0, "a.csv:3:7: not a number");
+    out_report(&d, 1, "b.hold:9: short");
+    out_report(&d, 0, "c.png: cannot write: No space left on device");
+    fflush(d.out);
+    CHECK_HAS(msg + before, "a.csv:3:7: error: not a number\n");
+    CHECK_HAS(msg + before, "b.hold:9: warning: short\n");
+    CHECK_HAS(msg + before, "c.png: error: cannot write: No space left on device\n");
+    fclose(d.out);
+    free(msg);
+    trace_free(&s[0]);
+    trace_free(&s[1]);
+}
+
+static void test_cmd_holds(void)
+{
+    ScopeRec s;
+    make_scope(&s, "Scope", 12, 1);
+    char dir[256], err[512];
+    path(dir, sizeof dir, "cmd");
+    CHECK(holds_save(dir, "Run 1", &s, 1, err, sizeof err) == 0);
+    CHECK(holds_save(dir, "Run 2", &s, 1, err, sizeof err) == 0);
+    char name[] = "/tmp/th_cmdXXXXXX", out[4096];
+    int saved = capture_begin(name);
+    int rc = cmd_holds(1, (char *[]){ dir });
+    capture_end(saved, name, out, sizeof out);
+    CHECK(rc == 0);
+    CHECK_HAS(out, "Run 1   (created ");
+    CHECK_HAS(out, ", 1 scope)\n    Scope");
+    CHECK_HAS(out, "12 samples");
+    char name2[] = "/tmp/th_cmdXXXXXX";
+    saved = capture_begin(name2);
+    rc = cmd_holds(3, (char *[]){ dir, "--drop", "Run 1" });
+    capture_end(saved, name2, out, sizeof out);
+    CHECK(rc == 0);
+    CHECK_HAS(out, "removed held set 'Run 1'");
+    CHECK(cmd_holds(4, (char *[]){ dir, "--drop", "Run 2", "--clear" }) == 2);
+    CHECK(exists("cmd/holds/Run 2.hold"));
+    CHECK(cmd_holds(3, (char *[]){ dir, "--drop", "Run 9" }) == 1);
+    CHECK(cmd_holds(0, (char *[]){ NULL }) == 2);
+    CHECK(cmd_holds(2, (char *[]){ dir, "--bogus" }) == 2);
+    char name3[] = "/tmp/th_cmdXXXXXX";
+    saved = capture_begin(name3);
+    rc = cmd_holds(2, (char *[]){ dir, "--clear" });
+    capture_end(saved, name3, out, sizeof out);
+    CHECK(rc == 0);
+    CHECK_HAS(out, "removed 1 held set\n");
+    trace_free(&s);
+}
+
+int main(void)
+{
+    snprintf(tmp, sizeof tmp, "/tmp/test_holds_XXXXXX");
+    if (!mkdtemp(tmp))
+        return 1;
+    test_csv_roundtrip();
+    test_plot_of();
+    test_csv_errors();
+    test_atomic();
+    test_holds();
+    test_out_write();
+    test_cmd_holds();
+    char cmd[128];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmp);
+    if (system(cmd) != 0)
+        fprintf(stderr, "could not remove %s\n", tmp);
+    return MT_DONE();
+}
