@@ -41,9 +41,10 @@ typedef struct Run {
     double      t_last_event;
     int         same_instant;
     int         ncols;      /* all scopes' columns                              */
-    double     *rowbuf;     /* (REFINE_DEPTH + 2) rows of ncols                 */
+    double     *rowbuf;     /* 4 rows of ncols: before, after, midpoint, sample */
     double     *scale;      /* per column: largest magnitude recorded so far     */
     double      tol_rel, tol_abs;   /* of the recorded polyline              */
+    unsigned char *cone;    /* per block: a scope depends on it                 */
     double      last_rec;
     double      last_progress;   /* wall time of the last progress line */
 } Run;
@@ -339,10 +340,10 @@ static const char *flag_text(int bdf, int flag)
 
 /* Between two accepted steps the integrator's dense output is sampled where
  * the straight line between recorded samples would stray from the solution
- * by more than the tolerance (relative to each trace's size so far), by
- * bisection.  Traces stay faithful — peaks, oscillations — at large steps,
- * and smooth stretches cost no samples. */
-enum { REFINE_DEPTH = 7 };
+ * by more than the tolerance (relative to each trace's size so far).
+ * Traces stay faithful — peaks, oscillations — at large steps, and smooth
+ * stretches cost no samples. */
+enum { MAX_REFINE = 128 };   /* samples recorded inside one step, at most */
 
 static void gather(Model *m, double *row)
 {
@@ -356,6 +357,38 @@ static void gather(Model *m, double *row)
     }
 }
 
+/* The blocks a scope's inputs depend on: back along signals from the
+ * scopes, and from a physical block to the drivers of its network's inputs.
+ * Only they are evaluated for recorded samples between steps. */
+static unsigned char *scope_cone(Model *m)
+{
+    unsigned char *in = calloc((size_t)m->n_blk + 1, 1);
+    int *stack = malloc((size_t)(m->n_blk + 1) * sizeof *stack), sp = 0;
+    for (int s = 0; s < m->n_scope; s++) {
+        in[m->scope_blk[s]] = 1;
+        stack[sp++] = m->scope_blk[s];
+    }
+    while (sp) {
+        const BlockCtx *b = &m->blk[stack[--sp]];
+        for (int k = 0; k < b->n_in; k++) {
+            int src = b->in[k].src_blk;
+            if (src >= 0 && !in[src]) {
+                in[src] = 1;
+                stack[sp++] = src;
+            }
+        }
+        for (int u = 1; b->net && u < b->net->nu; u++) {
+            const InPort *ip = &b->net->in_blk[u]->in[b->net->in_port[u]];
+            if (ip->src_blk >= 0 && !in[ip->src_blk]) {
+                in[ip->src_blk] = 1;
+                stack[sp++] = ip->src_blk;
+            }
+        }
+    }
+    free(stack);
+    return in;
+}
+
 static int dense_row(Run *r, double t, N_Vector yi, double *row)
 {
     Model *m = r->m;
@@ -365,40 +398,58 @@ static int dense_row(Run *r, double t, N_Vector yi, double *row)
     double *x = m->x;
     m->x = N_VGetArrayPointer(yi);
     m->t = t;
-    eval_outputs(m);
+    for (int k = 0; k < m->n_sched; k++) {
+        BlockCtx *b = &m->blk[m->sched[k]];
+        if (r->cone[m->sched[k]]) {
+            blk_eval_outputs(m, b);
+            if (m->need_rates && b->type->rate)
+                b->type->rate(b);
+        }
+    }
     gather(m, row);
     m->x = x;
     return 0;
 }
 
-static int bisect(Run *r, double t0, const double *y0, double t1, const double *y1, int depth, N_Vector yi)
+/* Between t0 and t1 (rows y0, y1): if the solution at the midpoint strays
+ * from the straight line by rho tolerances, the deviation of a line over
+ * 1/n of the step is about rho/n^2 — so record n-1 evenly spaced samples
+ * with n^2 >= 2 rho. */
+static int refine(Run *r, double t0, const double *y0, double t1, const double *y1)
 {
     Model *m = r->m;
     int nc = r->ncols;
-    double *ym = r->rowbuf + (size_t)(depth + 2) * (size_t)nc, tm = 0.5 * (t0 + t1);
-    if (dense_row(r, tm, yi, ym) != 0)
+    double *ym = r->rowbuf + 2 * (size_t)nc, *yj = r->rowbuf + 3 * (size_t)nc, tm = 0.5 * (t0 + t1);
+    if (dense_row(r, tm, r->yi, ym) != 0)
         return 0;
-    double worst = 0;
+    double rho = 0;
     for (int k = 0; k < nc; k++) {
         double tol = r->tol_rel * r->scale[k] + r->tol_abs;
         double e = fabs(ym[k] - 0.5 * (y0[k] + y1[k])) / tol;
-        if (e > worst)
-            worst = e;
+        if (e > rho)
+            rho = e;
     }
-    if (!(worst > 1))
+    if (!(rho > 1))
         return 0;
-    /* deeper calls use the rows after this depth's: ym stays valid */
-    if (depth + 1 < REFINE_DEPTH && bisect(r, t0, y0, tm, ym, depth + 1, yi) != 0)
-        return -1;
-    m->t = tm;
-    for (int s = 0, c = 0; s < m->n_scope; s++) {
-        if (trace_append(&m->scope[s], tm, ym + c) != 0)
-            return -1;
-        c += m->scope[s].n_cols;
+    int n = (int)ceil(sqrt(2 * rho));
+    n = n < 2 ? 2 : n > MAX_REFINE ? MAX_REFINE : n + (n & 1);   /* even: the midpoint is one */
+    for (int j = 1; j < n; j++) {
+        double tj = t0 + (t1 - t0) * j / n;
+        const double *row = 2 * j == n ? ym : yj;
+        if (2 * j != n && dense_row(r, tj, r->yi, yj) != 0)
+            return 0;
+        m->t = tj;
+        for (int s = 0, c = 0; s < m->n_scope; s++) {
+            if (trace_append(&m->scope[s], tj, row + c) != 0)
+                return -1;
+            c += m->scope[s].n_cols;
+        }
     }
-    return depth + 1 < REFINE_DEPTH ? bisect(r, tm, ym, t1, y1, depth + 1, yi) : 0;
+    return 0;
 }
 
+/* After a step to t_end, with the outputs already evaluated there: sample
+ * the dense output in between, then update the traces' scales. */
 static int record_refined(Run *r, double t_end)
 {
     Model *m = r->m;
@@ -410,16 +461,15 @@ static int record_refined(Run *r, double t_end)
         memcpy(y0 + c, sr->y + (sr->n - 1) * (size_t)sr->n_cols, (size_t)sr->n_cols * sizeof *y0);
         c += sr->n_cols;
     }
-    N_Vector yi = r->yi;
-    int rc = dense_row(r, t_end, yi, y1);
-    for (int k = 0; rc == 0 && k < r->ncols; k++) {
+    gather(m, y1);
+    for (int k = 0; k < r->ncols; k++) {
         double a = fmax(fabs(y0[k]), fabs(y1[k]));
         if (a > r->scale[k] && a == a && a < INFINITY)
             r->scale[k] = a;
     }
-    if (rc == 0)
-        rc = bisect(r, r->last_rec, y0, t_end, y1, 0, yi);
-    return rc < 0 ? -1 : 0;
+    int rc = refine(r, r->last_rec, y0, t_end, y1);
+    m->t = t_end;
+    return rc;
 }
 
 static void progress(Run *r, int force)
@@ -449,10 +499,11 @@ int sim_run(Model *m, const SimOpts *o)
     r.roots = calloc((size_t)r.nzc + 1, sizeof *r.roots);
     for (int s = 0; s < m->n_scope; s++)
         r.ncols += m->scope[s].n_cols;
-    r.rowbuf = calloc((size_t)(REFINE_DEPTH + 3) * (size_t)(r.ncols + 1), sizeof *r.rowbuf);
+    r.rowbuf = calloc(4 * (size_t)(r.ncols + 1), sizeof *r.rowbuf);
     r.scale = calloc((size_t)r.ncols + 1, sizeof *r.scale);
     r.tol_rel = 0.1 * m->sim.reltol;     /* a tenth of the integration's own */
     r.tol_abs = 1e-12;
+    r.cone = scope_cone(m);
     int show = o && o->progress && isatty(2);
     if (SUNContext_Create(NULL, &r.ctx) != 0) {
         diag_err(m->diag, m->file, 0, 0, "cannot create the SUNDIALS context");
@@ -496,12 +547,14 @@ int sim_run(Model *m, const SimOpts *o)
             break;
         }
         m->n_steps++;
-        rc = record_refined(&r, tret);
         memcpy(m->x, N_VGetArrayPointer(r.y), (size_t)m->nx * sizeof *m->x);
         m->t = tret;
         eval_outputs(m);
-        if (rc == 0)
+        rc = record_refined(&r, tret);
+        if (rc == 0) {
+            eval_outputs(m);   /* the samples in between left other values behind */
             rc = record(m);
+        }
         r.last_rec = tret;
         int root = r.bdf ? f == CV_ROOT_RETURN : f == ARK_ROOT_RETURN;
         int at_next = near_time(tret, tnext) && tnext < r.stop;
@@ -545,5 +598,6 @@ int sim_run(Model *m, const SimOpts *o)
     free(r.roots);
     free(r.rowbuf);
     free(r.scale);
+    free(r.cone);
     return rc;
 }

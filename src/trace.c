@@ -101,21 +101,141 @@ const char *trace_plot_of(const char *heading, char *buf, size_t n)
 
 /*---- Numbers ----*/
 
+/* Shortest decimal that reads back as v, by exact integer arithmetic, for
+ * the doubles most traces hold (about 5e-7 to 9e15, not a power of two): v = m 2^e, and the numbers that round to v are the open (closed for
+ * even m) interval ((2m-1) 2^(e-1), (2m+1) 2^(e-1)).  In units of 10^-p,
+ * with 10^p >= 2^-e, that interval is [lo, hi] of integers; the candidate
+ * with the most trailing zeros, nearest to v, is the answer.  Returns the
+ * length, or -1 when v is outside that range. */
+static int fmt_exact(char *out, double v)
+{
+    uint64_t bits;
+    memcpy(&bits, &v, sizeof bits);
+    int neg = (int)(bits >> 63), be = (int)((bits >> 52) & 0x7ff);
+    uint64_t frac = bits & ((UINT64_C(1) << 52) - 1);
+    if (be == 0 || frac == 0)
+        return -1;                 /* subnormal, or a power of two: asymmetric gaps */
+    uint64_t m = frac | (UINT64_C(1) << 52);
+    int e = be - 1075;             /* v = m 2^e */
+    char digits[24];
+    int nd = 0, point;             /* value = 0.digits x 10^point */
+    if (e >= 0) {
+        if (e > 0)
+            return -1;             /* integers of 2^53 and more: fewer digits may do */
+        uint64_t iv = m;           /* 2^52 <= v < 2^53, the ulp is 1: every digit counts */
+        while (iv) {
+            digits[nd++] = (char)('0' + iv % 10);
+            iv /= 10;
+        }
+        for (int i = 0; i < nd / 2; i++) {
+            char c = digits[i];
+            digits[i] = digits[nd - 1 - i];
+            digits[nd - 1 - i] = c;
+        }
+        point = nd;
+        while (nd > 1 && digits[nd - 1] == '0')
+            nd--;
+    } else {
+        if (e < -73)
+            return -1;
+        int p = (int)ceil(-e * 0.30102999566398120);   /* 10^p >= 2^-e */
+        unsigned __int128 pow10 = 1;
+        for (int i = 0; i < p; i++)
+            pow10 *= 10;
+        if (pow10 < ((unsigned __int128)1 << -e))
+            pow10 *= 10, p++;
+        unsigned sh = (unsigned)(1 - e);                /* S = 2^(1-e) */
+        unsigned __int128 L = (unsigned __int128)(2 * m - 1) * pow10;
+        unsigned __int128 H = (unsigned __int128)(2 * m + 1) * pow10;
+        unsigned __int128 C = (unsigned __int128)(2 * m) * pow10;
+        unsigned __int128 mask = ((unsigned __int128)1 << sh) - 1;
+        int even = (m & 1) == 0;
+        uint64_t lo = (uint64_t)(L >> sh), hi = (uint64_t)(H >> sh);
+        if ((L & mask) != 0 || !even)
+            lo++;                  /* ceil, or strictly above */
+        if ((H & mask) == 0 && !even)
+            hi--;                  /* strictly below */
+        if (lo > hi)
+            return -1;
+        uint64_t step = 1, best = lo;
+        while (step <= hi / 10 && (lo + step * 10 - 1) / (step * 10) * (step * 10) <= hi)
+            step *= 10;
+        /* the multiples of step in [lo, hi]: take the one nearest to v */
+        unsigned __int128 bestd = ~(unsigned __int128)0;
+        for (uint64_t c = (lo + step - 1) / step * step; c <= hi; c += step) {
+            unsigned __int128 cs = (unsigned __int128)c << sh;
+            unsigned __int128 d = cs > C ? cs - C : C - cs;
+            if (d < bestd) {
+                bestd = d;
+                best = c;
+            }
+            if (hi - c < step)
+                break;
+        }
+        uint64_t iv = best;
+        if (!iv)
+            return -1;
+        while (iv) {
+            digits[nd++] = (char)('0' + iv % 10);
+            iv /= 10;
+        }
+        for (int i = 0; i < nd / 2; i++) {
+            char c = digits[i];
+            digits[i] = digits[nd - 1 - i];
+            digits[nd - 1 - i] = c;
+        }
+        point = nd - p;
+        while (nd > 1 && digits[nd - 1] == '0')
+            nd--;
+    }
+    /* plain notation for exponents from -4, unless d.ddde+XX is shorter */
+    char *o = out;
+    if (neg)
+        *o++ = '-';
+    int x10 = point - 1;
+    int plain_len = point <= 0 ? 2 - point + nd : (nd > point ? nd + 1 : point);
+    int sci_len = nd + (nd > 1) + 4 + (x10 >= 100 || x10 <= -100);
+    if (x10 < -4 || sci_len < plain_len) {
+        *o++ = digits[0];
+        if (nd > 1) {
+            *o++ = '.';
+            memcpy(o, digits + 1, (size_t)nd - 1);
+            o += nd - 1;
+        }
+        o += sprintf(o, "e%c%02d", x10 < 0 ? '-' : '+', x10 < 0 ? -x10 : x10);
+    } else if (point <= 0) {
+        *o++ = '0';
+        *o++ = '.';
+        for (int i = 0; i < -point; i++)
+            *o++ = '0';
+        memcpy(o, digits, (size_t)nd);
+        o += nd;
+    } else {
+        for (int i = 0; i < point; i++)
+            *o++ = i < nd ? digits[i] : '0';
+        if (nd > point) {
+            *o++ = '.';
+            memcpy(o, digits + point, (size_t)(nd - point));
+            o += nd - point;
+        }
+    }
+    *o = 0;
+    return (int)(o - out);
+}
+
 int trace_fmt_double(char *buf, size_t n, double v)
 {
     if (isnan(v))
         return snprintf(buf, n, "nan");
     if (isinf(v))
         return snprintf(buf, n, v > 0 ? "inf" : "-inf");
-    /* 17 significant digits always round-trip; most recorded values are
-     * results of arithmetic and need 16 or 17, "nice" ones (times, set
-     * points) far fewer. */
     char tmp[40];
-    int len = 0;
-    for (int prec = 15; prec <= 17; prec++) {
-        len = snprintf(tmp, sizeof tmp, "%.*g", prec, v);
+    int len = v == 0 ? snprintf(tmp, sizeof tmp, signbit(v) ? "-0" : "0") : fmt_exact(tmp, v);
+    /* elsewhere: the shortest of %.15g .. %.17g that round-trips (17 always does) */
+    for (int prec = 15; len < 0 && prec <= 17; prec++) {
+        int l = snprintf(tmp, sizeof tmp, "%.*g", prec, v);
         if (prec == 17 || strtod(tmp, NULL) == v)
-            break;
+            len = l;
     }
     if (n) {
         size_t c = (size_t)len < n ? (size_t)len : n - 1;
@@ -268,8 +388,10 @@ fail:
     return -1;
 }
 
-/* Flush, fsync and rename into place; on any failure (or when `ok` is 0)
- * remove the temporary file and leave the destination untouched. */
+/* Flush and rename into place; on any failure (or when `ok` is 0) remove
+ * the temporary file and leave the destination untouched.  No fsync: these
+ * are results a run can make again, and readers see the old file or the
+ * whole new one either way (model files edited by `flange set` are synced). */
 static int atomic_close(Atomic *a, int ok, char *err, size_t errlen)
 {
     int rc = -1;
@@ -277,7 +399,7 @@ static int atomic_close(Atomic *a, int ok, char *err, size_t errlen)
         return -1;
     if (!ok) {
         fclose(a->f);
-    } else if (fflush(a->f) != 0 || ferror(a->f) || fsync(fileno(a->f)) != 0) {
+    } else if (fflush(a->f) != 0 || ferror(a->f)) {
         seterr(err, errlen, "%s: cannot write: %s", a->path, strerror(errno));
         fclose(a->f);
     } else if (fclose(a->f) != 0) {

@@ -7,7 +7,7 @@ mkdir -p build/bench
 
 # median wall time in ms of N runs of a whole process (timed around
 # posix_spawn, so no shell is counted)
-median() { build/bench_run "$N" "$@" | cut -d' ' -f1; }
+median() { build/bench_run "$N" "$@" | awk '{ printf "%s (cpu %s)", $1, $4 }'; }
 
 # A 100-block signal model: a sine through a chain of gains, sums and
 # integrators into a scope.
@@ -32,11 +32,11 @@ gen100() {
 }
 gen100
 
-printf '%-58s %10s %10s\n' "benchmark (median of $N runs)" "ms" "target"
-printf '%-58s %10s %10s\n' "an empty process (/bin/true), for scale" "$(median /bin/true)" "-"
-printf '%-58s %10s %10s\n' "100-block signal model, 1 s, whole process (--no-png)" \
+printf '%-58s %22s %10s\n' "benchmark (median of $N runs)" "wall ms" "target"
+printf '%-58s %22s %10s\n' "an empty process (/bin/true), for scale" "$(median /bin/true)" "-"
+printf '%-58s %22s %10s\n' "100-block signal model, 1 s, whole process (--no-png)" \
     "$(median $F run build/bench/signal100.json -o build/bench/out100 --no-png -q)" "< 20"
-printf '%-58s %10s %10s\n' "mechanical_domain_2, 5 s, whole process (--no-png)" \
+printf '%-58s %22s %10s\n' "mechanical_domain_2, 5 s, whole process (--no-png)" \
     "$(median $F run models/mechanical_domain_2.json -o build/bench/m2 --no-png -q)" "<= 5"
 $F run models/mechanical_domain_2.json -o build/bench/m2 --no-png | tail -n 1
 if [ -x build/bench_render ]; then

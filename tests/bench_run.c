@@ -1,6 +1,7 @@
 /* bench_run: median wall time of whole processes, for `make bench`.
  *   bench_run N CMD ARGS...   runs CMD N times (output discarded) and prints
- *   the median, minimum and maximum in milliseconds.
+ *   the median, minimum and maximum wall time and the median CPU time (user
+ *   plus system) in milliseconds.
  * Timing is done here, around posix_spawn and waitpid, so no shell or
  * `date` process is counted.
  * SPDX-License-Identifier: MIT */
@@ -8,6 +9,7 @@
 #include <spawn.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
@@ -36,7 +38,7 @@ int main(int argc, char **argv)
     int n = atoi(argv[1]);
     if (n < 1)
         n = 1;
-    double *t = malloc((size_t)n * sizeof *t);
+    double *t = malloc((size_t)n * sizeof *t), *cpu = malloc((size_t)n * sizeof *cpu);
     posix_spawn_file_actions_t fa;
     posix_spawn_file_actions_init(&fa);
     posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
@@ -49,16 +51,21 @@ int main(int argc, char **argv)
             return 1;
         }
         int st;
-        waitpid(pid, &st, 0);
+        struct rusage ru;
+        wait4(pid, &st, 0, &ru);
         t[i] = now_ms() - t0;
+        cpu[i] = 1e3 * ((double)ru.ru_utime.tv_sec + (double)ru.ru_stime.tv_sec) +
+                 1e-3 * ((double)ru.ru_utime.tv_usec + (double)ru.ru_stime.tv_usec);
         if (!WIFEXITED(st) || WEXITSTATUS(st) != 0) {
             fprintf(stderr, "bench_run: %s failed\n", argv[2]);
             return 1;
         }
     }
     qsort(t, (size_t)n, sizeof *t, cmp);
-    printf("%.2f %.2f %.2f\n", t[n / 2], t[0], t[n - 1]);
+    qsort(cpu, (size_t)n, sizeof *cpu, cmp);
+    printf("%.2f %.2f %.2f %.2f\n", t[n / 2], t[0], t[n - 1], cpu[n / 2]);
     free(t);
+    free(cpu);
     posix_spawn_file_actions_destroy(&fa);
     return 0;
 }
