@@ -101,6 +101,18 @@ const char *trace_plot_of(const char *heading, char *buf, size_t n)
 
 /*---- Numbers ----*/
 
+/* The decimal digits of v > 0, most significant first; their count. */
+static int u64_digits(uint64_t v, char *d)
+{
+    char tmp[24];
+    int n = 0;
+    for (; v; v /= 10)
+        tmp[n++] = (char)('0' + v % 10);
+    for (int i = 0; i < n; i++)
+        d[i] = tmp[n - 1 - i];
+    return n;
+}
+
 /* Shortest decimal that reads back as v, by exact integer arithmetic, for
  * the doubles most traces hold (about 5e-7 to 9e15, not a power of two): v = m 2^e, and the numbers that round to v are the open (closed for
  * even m) interval ((2m-1) 2^(e-1), (2m+1) 2^(e-1)).  In units of 10^-p,
@@ -122,16 +134,7 @@ static int fmt_exact(char *out, double v)
     if (e >= 0) {
         if (e > 0)
             return -1;             /* integers of 2^53 and more: fewer digits may do */
-        uint64_t iv = m;           /* 2^52 <= v < 2^53, the ulp is 1: every digit counts */
-        while (iv) {
-            digits[nd++] = (char)('0' + iv % 10);
-            iv /= 10;
-        }
-        for (int i = 0; i < nd / 2; i++) {
-            char c = digits[i];
-            digits[i] = digits[nd - 1 - i];
-            digits[nd - 1 - i] = c;
-        }
+        nd = u64_digits(m, digits);   /* 2^52 <= v < 2^53, the ulp is 1: every digit counts */
         point = nd;
         while (nd > 1 && digits[nd - 1] == '0')
             nd--;
@@ -172,18 +175,9 @@ static int fmt_exact(char *out, double v)
             if (hi - c < step)
                 break;
         }
-        uint64_t iv = best;
-        if (!iv)
+        if (!best)
             return -1;
-        while (iv) {
-            digits[nd++] = (char)('0' + iv % 10);
-            iv /= 10;
-        }
-        for (int i = 0; i < nd / 2; i++) {
-            char c = digits[i];
-            digits[i] = digits[nd - 1 - i];
-            digits[nd - 1 - i] = c;
-        }
+        nd = u64_digits(best, digits);
         point = nd - p;
         while (nd > 1 && digits[nd - 1] == '0')
             nd--;
