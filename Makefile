@@ -37,8 +37,10 @@ UNIT_TESTS = $(patsubst tests/unit/%.c,$(B)/tests/%,$(wildcard tests/unit/test_*
 .PHONY: all test unit demo bench deps clean san
 all: $(B)/flange $(B)/libflange-render.so
 
+# Not position-independent: the static libraries would cost thousands of
+# relocations at every start.
 $(B)/flange: $(CLI_O) $(ENGINE_O) $(BLOCKS_O)
-	$(CC) $(LDFLAGS) -o $@ $^ $(ENGINE_LIBS) -Wl,-rpath,'$$ORIGIN'
+	$(CC) $(LDFLAGS) -no-pie -o $@ $^ $(ENGINE_LIBS)
 
 $(B)/libflange-render.so: $(RENDER_O)
 	$(CC) $(LDFLAGS) -shared -o $@ $^ $(RENDER_LIBS)
