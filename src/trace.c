@@ -101,6 +101,13 @@ const char *trace_plot_of(const char *heading, char *buf, size_t n)
 
 /*---- Numbers ----*/
 
+static const uint64_t P10[20] = {
+    1ull, 10ull, 100ull, 1000ull, 10000ull, 100000ull, 1000000ull, 10000000ull, 100000000ull,
+    1000000000ull, 10000000000ull, 100000000000ull, 1000000000000ull, 10000000000000ull,
+    100000000000000ull, 1000000000000000ull, 10000000000000000ull, 100000000000000000ull,
+    1000000000000000000ull, 10000000000000000000ull,
+};
+
 /* The decimal digits of v > 0, most significant first; their count. */
 static int u64_digits(uint64_t v, char *d)
 {
@@ -142,9 +149,7 @@ static int fmt_exact(char *out, double v)
         if (e < -73)
             return -1;
         int p = (int)ceil(-e * 0.30102999566398120);   /* 10^p >= 2^-e */
-        unsigned __int128 pow10 = 1;
-        for (int i = 0; i < p; i++)
-            pow10 *= 10;
+        unsigned __int128 pow10 = p <= 19 ? P10[p] : (unsigned __int128)P10[19] * P10[p - 19];
         if (pow10 < ((unsigned __int128)1 << -e))
             pow10 *= 10, p++;
         unsigned sh = (unsigned)(1 - e);                /* S = 2^(1-e) */
@@ -160,9 +165,16 @@ static int fmt_exact(char *out, double v)
             hi--;                  /* strictly below */
         if (lo > hi)
             return -1;
-        uint64_t step = 1, best = lo;
-        while (step <= hi / 10 && (lo + step * 10 - 1) / (step * 10) * (step * 10) <= hi)
-            step *= 10;
+        /* the most trailing zeros a number in [lo, hi] can have: about the
+         * digits of hi - lo; look one power either side */
+        int k = 0;
+        while (k < 19 && P10[k + 1] <= hi - lo)
+            k++;
+        if (k > 0)
+            k--;
+        while (k < 19 && P10[k + 1] <= hi && (lo + P10[k + 1] - 1) / P10[k + 1] * P10[k + 1] <= hi)
+            k++;
+        uint64_t step = P10[k], best = lo;
         /* the multiples of step in [lo, hi]: take the one nearest to v */
         unsigned __int128 bestd = ~(unsigned __int128)0;
         for (uint64_t c = (lo + step - 1) / step * step; c <= hi; c += step) {
