@@ -72,16 +72,15 @@ static const BlockType *const *const families[] = {
     rotational_blocks, translational_blocks, sensors_blocks, electrical_blocks,
 };
 
-enum { MAX_TYPES = 256 };
-
-/* The flattened list, rebuilt on each call: it is small, and keeping it in
- * a static would be global mutable state. */
-static int collect(const BlockType **out)
+int reg_list(const BlockType **out, int max)
 {
     int n = 0;
     for (int f = 0; f < COUNT(families); f++)
-        for (const BlockType *const *t = families[f]; *t && n < MAX_TYPES; t++)
-            out[n++] = *t;
+        for (const BlockType *const *t = families[f]; *t; t++) {
+            if (n < max)
+                out[n] = *t;
+            n++;
+        }
     return n;
 }
 
@@ -94,23 +93,13 @@ const BlockType *reg_find(const char *name)
     return NULL;
 }
 
-const BlockType *const *reg_all(int *n)
-{
-    /* The families' tables are const and live forever; callers get a view
-     * into a table of pointers built once per process from them. */
-    static const BlockType *all[MAX_TYPES];
-    static int n_all;
-    if (!n_all)
-        n_all = collect(all);
-    *n = n_all;
-    return all;
-}
-
 const char *reg_suggest(const char *name)
 {
-    const BlockType *all[MAX_TYPES];
-    const char *names[MAX_TYPES];
-    int n = collect(all);
+    const BlockType *all[REG_MAX];
+    const char *names[REG_MAX];
+    int n = reg_list(all, REG_MAX);
+    if (n > REG_MAX)
+        n = REG_MAX;
     for (int k = 0; k < n; k++)
         names[k] = all[k]->name;
     return diag_nearest(name, names, n);

@@ -6,8 +6,11 @@
 
 #include "block.h"
 
+enum { REG_MAX = 256 };                               /* room for every type */
 const BlockType        *reg_find(const char *name);   /* NULL if unknown */
-const BlockType *const *reg_all(int *n);              /* sorted by family, name */
+/* Every type, family by family, into out[0..max); returns how many there
+ * are (more than max means out holds only the first max). */
+int                     reg_list(const BlockType **out, int max);
 /* Nearest type name to a misspelt one, or NULL. */
 const char             *reg_suggest(const char *name);
 

@@ -300,8 +300,10 @@ static int cmd_blocks(int argc, char **argv)
         fputs(usage_blocks, stdout);
         return 0;
     }
-    int n;
-    const BlockType *const *all = reg_all(&n);
+    const BlockType *all[REG_MAX];
+    int n = reg_list(all, REG_MAX);
+    if (n > REG_MAX)
+        n = REG_MAX;
     if (argc == 0) {
         const char *fam = "";
         for (int k = 0; k < n; k++) {

@@ -153,9 +153,9 @@ static char *line_diff(const char *a, const char *b, int *first, int *na)
  * do not depend on which blocks exist. */
 static const ParamSpec *find_kind(ParamKind kind, const BlockType **bt)
 {
-    int n;
-    const BlockType *const *all = reg_all(&n);
-    for (int k = 0; k < n; k++)
+    const BlockType *all[REG_MAX];
+    int n = reg_list(all, REG_MAX);
+    for (int k = 0; k < n && k < REG_MAX; k++)
         for (int p = 0; p < all[k]->n_params; p++)
             if (all[k]->params[p].kind == kind && !(all[k]->flags & BT_SUBSYSTEM)) {
                 *bt = all[k];
