@@ -1234,8 +1234,27 @@ Model *model_compile(Diagram *dg, const SetArg *set, int n_set, DiagList *d)
             const char *lhs = set[k].lhs, *dot = strrchr(lhs, '.');
             char path[1024];
             snprintf(path, sizeof path, "%.*s", (int)(dot - lhs), lhs);
-            int bi = map_get(&cx.paths, path);
-            if (bi < 0) {
+            int bi = map_get(&cx.paths, path), si = -1;
+            for (int j = 0; j < cx.n_sub; j++)
+                if (strncmp(cx.sub[j].prefix, path, strlen(path)) == 0 && cx.sub[j].prefix[strlen(path)] == '/' &&
+                    !cx.sub[j].prefix[strlen(path) + 1])
+                    si = j;
+            if (si >= 0) {
+                const Diagram *sg = cx.sub[si].g;
+                const char *cand[128];
+                char list[1024] = "";
+                int nc = 0;
+                for (int j = 0; j < sg->n_mask && nc < 128; j++) {
+                    cand[nc++] = sg->mask[j].name;
+                    size_t l = strlen(list);
+                    snprintf(list + l, sizeof list - l, "%s'%s'", j ? ", " : "", sg->mask[j].name);
+                }
+                const char *near = diag_nearest(dot + 1, cand, nc);
+                diag_err(d, NULL, 0, 0, "--set %s=%s: subsystem '%s' has no mask parameter '%s'%s%s%s", lhs,
+                         set[k].expr, path, dot + 1, near ? " (did you mean '" : "", near ? near : "",
+                         near ? "'?)" : "");
+                diag_hint(d, "its mask parameters: %s", nc ? list : "none");
+            } else if (bi < 0) {
                 const char *cand[1024];
                 int nc = 0;
                 for (int i = 0; i < m->n_blk && nc < 1024; i++)

@@ -68,6 +68,16 @@ near "mask parameter k=3" "$(tail -n 1 "$T/sub/Drive.Inner.csv" | cut -d, -f2)" 
 expect 0 "mask --set" -- $F run $FX/sub_scope.json -o "$T/sub2" --no-png --set "Drive.k=5"
 near "mask --set k=5" "$(tail -n 1 "$T/sub2/Drive.Inner.csv" | cut -d, -f2)" 5 1e-9
 
+# --- subsystems from a file and inline, with masks: the same numbers as the flat model
+expect 0 "subsystem driveline" -- $F run models/examples/driveline_subsystem.json -o "$T/ds" --no-png
+expect 0 "flat driveline" -- $F run models/mechanical_domain_1.json -o "$T/m1" --no-png
+a=$(tail -n 1 "$T/ds/Scope.csv" | cut -d, -f2); b=$(tail -n 1 "$T/m1/Scope.csv" | cut -d, -f2)
+near "subsystem = flat model" "$a" "$b" 1e-6
+expect 0 "mask --set halves the torque" -- $F run models/examples/driveline_subsystem.json -o "$T/ds2" --no-png --set "Driver.demand=50"
+near "half the torque, half the speed" "$(tail -n 1 "$T/ds2/Scope.csv" | cut -d, -f2)" "$(awk -v b="$b" 'BEGIN{print b/2}')" 1e-4
+expect 1 "mask typo" -- $F check models/examples/driveline_subsystem.json --set "Driver.demnd=50"; has "mask typo" "did you mean 'demand'?"
+expect 1 "set inside a file subsystem" -- $F set models/examples/driveline_subsystem.json "Shaft/Stiffness.c=1"; has "set inside a file subsystem" "set 'Stiffness.c' in that file"
+
 # --- a failed run leaves earlier results as they were
 cp "$T/fo/Scope.csv" "$T/before.csv"
 expect 1 "failing run" -- $F run models/examples/first_order.json -o "$T/fo" --set "Lag.den=[0 0]"
