@@ -30,6 +30,9 @@ typedef struct Run {
     SUNContext  ctx;
     N_Vector    y;
     N_Vector    yi;         /* interpolated states for the recording          */
+    double     *x0, *f0;    /* state and its rate at the start of the step     */
+    double     *x1, *f1;    /* ... at its end                                  */
+    double     *xm, *xj;    /* at the midpoint (dense output), at a sample     */
     int         bdf;
     void       *mem;
     SUNMatrix   A;
@@ -389,14 +392,12 @@ static unsigned char *scope_cone(Model *m)
     return in;
 }
 
-static int dense_row(Run *r, double t, N_Vector yi, double *row)
+/* Outputs of the blocks scopes depend on, for the state x at t, gathered. */
+static void row_at(Run *r, double t, double *x, double *row)
 {
     Model *m = r->m;
-    int f = r->bdf ? CVodeGetDky(r->mem, t, 0, yi) : ERKStepGetDky(r->mem, t, 0, yi);
-    if (f != 0)
-        return -1;
-    double *x = m->x;
-    m->x = N_VGetArrayPointer(yi);
+    double *xs = m->x;
+    m->x = x;
     m->t = t;
     for (int k = 0; k < m->n_sched; k++) {
         BlockCtx *b = &m->blk[m->sched[k]];
@@ -407,8 +408,38 @@ static int dense_row(Run *r, double t, N_Vector yi, double *row)
         }
     }
     gather(m, row);
+    m->x = xs;
+}
+
+/* f = dx/dt at (t, x): outputs and derivatives, as the integrator sees them. */
+static void state_rate(Run *r, double t, double *x, double *f)
+{
+    Model *m = r->m;
+    double *xs = m->x, *dxs = m->dx;
     m->x = x;
-    return 0;
+    m->dx = f;
+    m->t = t;
+    eval_outputs(m);
+    eval_derivs(m);
+    if (!m->nx)
+        f[0] = 0;
+    m->x = xs;
+    m->dx = dxs;
+}
+
+/* The state inside the step [t0, t0 + h], theta in (0, 1): the quartic
+ * through x0, x1 with slopes f0, f1 at the ends and the integrator's own
+ * dense output xm at the midpoint (one interpolation per step, the rest
+ * arithmetic). */
+static void quartic(const Run *r, double h, double theta, double *x)
+{
+    for (int k = 0; k < r->n; k++) {
+        double a1 = h * r->f0[k];
+        double d1 = r->x1[k] - r->x0[k] - a1, d2 = h * r->f1[k] - a1, d3 = r->xm[k] - r->x0[k] - 0.5 * a1;
+        double e1 = d2 - 2 * d1, e2 = 4 * d1 - 16 * d3;
+        double a4 = 2 * e1 - e2, a3 = e1 - 2 * a4, a2 = d1 - a3 - a4;
+        x[k] = r->x0[k] + theta * (a1 + theta * (a2 + theta * (a3 + theta * a4)));
+    }
 }
 
 /* Between t0 and t1 (rows y0, y1): if the solution at the midpoint strays
@@ -420,8 +451,11 @@ static int refine(Run *r, double t0, const double *y0, double t1, const double *
     Model *m = r->m;
     int nc = r->ncols;
     double *ym = r->rowbuf + 2 * (size_t)nc, *yj = r->rowbuf + 3 * (size_t)nc, tm = 0.5 * (t0 + t1);
-    if (dense_row(r, tm, r->yi, ym) != 0)
+    int f = r->bdf ? CVodeGetDky(r->mem, tm, 0, r->yi) : ERKStepGetDky(r->mem, tm, 0, r->yi);
+    if (f != 0)
         return 0;
+    memcpy(r->xm, N_VGetArrayPointer(r->yi), (size_t)r->n * sizeof *r->xm);
+    row_at(r, tm, r->xm, ym);
     double rho = 0;
     for (int k = 0; k < nc; k++) {
         double tol = r->tol_rel * r->scale[k] + r->tol_abs;
@@ -436,8 +470,10 @@ static int refine(Run *r, double t0, const double *y0, double t1, const double *
     for (int j = 1; j < n; j++) {
         double tj = t0 + (t1 - t0) * j / n;
         const double *row = 2 * j == n ? ym : yj;
-        if (2 * j != n && dense_row(r, tj, r->yi, yj) != 0)
-            return 0;
+        if (2 * j != n) {
+            quartic(r, t1 - t0, (double)j / n, r->xj);
+            row_at(r, tj, r->xj, yj);
+        }
         m->t = tj;
         for (int s = 0, c = 0; s < m->n_scope; s++) {
             if (trace_append(&m->scope[s], tj, row + c) != 0)
@@ -512,6 +548,13 @@ int sim_run(Model *m, const SimOpts *o)
     }
     r.y = N_VNew_Serial(r.n, r.ctx);
     r.yi = N_VNew_Serial(r.n, r.ctx);
+    double *xbuf = calloc(6 * (size_t)r.n, sizeof *xbuf);
+    r.x0 = xbuf;
+    r.f0 = xbuf + r.n;
+    r.x1 = xbuf + 2 * r.n;
+    r.f1 = xbuf + 3 * r.n;
+    r.xm = xbuf + 4 * r.n;
+    r.xj = xbuf + 5 * r.n;
     int rc = 0;
 
     /* the initial instant: first hits, consistent modes, one sample */
@@ -531,6 +574,10 @@ int sim_run(Model *m, const SimOpts *o)
     r.last_rec = t0;
     if (rc == 0)
         rc = integ_create(&r, t0);
+    if (rc == 0) {
+        memcpy(r.x0, m->x, (size_t)m->nx * sizeof *r.x0);
+        state_rate(&r, t0, r.x0, r.f0);
+    }
 
     while (rc == 0 && m->t < r.stop) {
         double tnext = fmin(r.stop, next_time(m, m->t));
@@ -548,9 +595,11 @@ int sim_run(Model *m, const SimOpts *o)
         }
         m->n_steps++;
         memcpy(m->x, N_VGetArrayPointer(r.y), (size_t)m->nx * sizeof *m->x);
-        m->t = tret;
-        eval_outputs(m);
+        memcpy(r.x1, m->x, (size_t)m->nx * sizeof *r.x1);
+        state_rate(&r, tret, r.x1, r.f1);     /* also the outputs at tret */
         rc = record_refined(&r, tret);
+        memcpy(r.x0, r.x1, (size_t)r.n * sizeof *r.x0);
+        memcpy(r.f0, r.f1, (size_t)r.n * sizeof *r.f0);
         if (rc == 0) {
             eval_outputs(m);   /* the samples in between left other values behind */
             rc = record(m);
@@ -585,6 +634,10 @@ int sim_run(Model *m, const SimOpts *o)
                 diag_err(m->diag, m->file, 0, 0, "cannot restart the integrator at t = %.9g s", m->t);
                 rc = -1;
             }
+            if (rc == 0) {     /* the state may have jumped: the next step starts here */
+                memcpy(r.x0, m->x, (size_t)m->nx * sizeof *r.x0);
+                state_rate(&r, m->t, r.x0, r.f0);
+            }
         }
         if (show)
             progress(&r, 0);
@@ -594,6 +647,7 @@ int sim_run(Model *m, const SimOpts *o)
     integ_free(&r);
     N_VDestroy(r.y);
     N_VDestroy(r.yi);
+    free(xbuf);
     SUNContext_Free(&r.ctx);
     free(r.roots);
     free(r.rowbuf);
