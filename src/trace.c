@@ -175,18 +175,15 @@ static int fmt_exact(char *out, double v)
         while (k < 19 && P10[k + 1] <= hi && (lo + P10[k + 1] - 1) / P10[k + 1] * P10[k + 1] <= hi)
             k++;
         uint64_t step = P10[k], best = lo;
-        /* the multiples of step in [lo, hi]: take the one nearest to v */
-        unsigned __int128 bestd = ~(unsigned __int128)0;
-        for (uint64_t c = (lo + step - 1) / step * step; c <= hi; c += step) {
-            unsigned __int128 cs = (unsigned __int128)c << sh;
-            unsigned __int128 d = cs > C ? cs - C : C - cs;
-            if (d < bestd) {
-                bestd = d;
-                best = c;
-            }
-            if (hi - c < step)
-                break;
-        }
+        /* the multiple of step nearest to v, moved into [lo, hi] */
+        uint64_t vu = (uint64_t)(C >> sh), q = vu / step, rem = vu - q * step;
+        best = q * step;
+        if (2 * rem > step || (2 * rem == step && (C & mask)))
+            best += step;
+        if (best < lo)
+            best += step;
+        if (best > hi)
+            best -= step;
         if (!best)
             return -1;
         nd = u64_digits(best, digits);
@@ -208,7 +205,13 @@ static int fmt_exact(char *out, double v)
             memcpy(o, digits + 1, (size_t)nd - 1);
             o += nd - 1;
         }
-        o += sprintf(o, "e%c%02d", x10 < 0 ? '-' : '+', x10 < 0 ? -x10 : x10);
+        int ax = x10 < 0 ? -x10 : x10;      /* e+XX, as printf writes it */
+        *o++ = 'e';
+        *o++ = x10 < 0 ? '-' : '+';
+        if (ax >= 100)
+            *o++ = (char)('0' + ax / 100);
+        *o++ = (char)('0' + ax / 10 % 10);
+        *o++ = (char)('0' + ax % 10);
     } else if (point <= 0) {
         *o++ = '0';
         *o++ = '.';
