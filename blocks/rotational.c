@@ -22,7 +22,7 @@
 #define B NB_PORT(1)
 
 /* Tolerances of switching conditions. */
-#define SWITCH_REL 1e-6   /* of a breakaway limit or a free-play width          */
+#define SWITCH_REL 1e-9   /* of a breakaway limit or a free-play width          */
 #define SPEED_TOL  1e-9   /* rad/s or m/s: a relative speed this small is zero  */
 #define FORCE_TOL  1e-6   /* N*m or N: a contact force this small is zero       */
 #define LENGTH_TOL 1e-9   /* rad or m: gap tolerance of a one-sided hard stop   */
