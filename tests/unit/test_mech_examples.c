@@ -370,6 +370,37 @@ static void test_speed_damper(double W)
     run_free(&r);
 }
 
+/*---- a friction under a rising torque ----*/
+
+/* Breakaway when k t reaches tau_brk; then J w' + c_v w = k t - tau_C with
+ * w(t_b) = 0: w = (k/c)(t - t_b) + (k t_b - tau_C)/c - (k J/c^2) + C e^(-c (t - t_b)/J). */
+static void test_friction_ramp(double k)
+{
+    const double J = 0.5, brk = 3, tc = 2, cv = 0.1, s = k > 0 ? 1 : -1, ka = fabs(k);
+    char set[64];
+    snprintf(set, sizeof set, "k=%.17g", k);
+    const char *sets[] = { set, NULL };
+    const char *cols[] = { "w", "state" };
+    Run r;
+    if (run(&r, "models/examples/friction_ramp.json", sets, cols, 2) == 0) {
+        double tb = brk / ka, te[4];
+        CHECK(events(&r, te, 4) >= 1);
+        CHECK_NEAR(te[0], tb, 1e-8);                   /* located to 10 ns */
+        double p0 = (ka * tb - tc) / cv - ka * J / (cv * cv), err = 0;
+        for (size_t j = 0; j < r.n; j++) {
+            double t = r.t[j], w = 0;
+            if (t > tb)
+                w = ka / cv * (t - tb) + p0 - p0 * exp(-cv * (t - tb) / J);
+            if (fabs(t - tb) > 1e-8) {                 /* away from the event itself */
+                err = fmax(err, fabs(r.y[0][j] - s * w));
+                CHECK(r.y[1][j] == (t < tb ? 0 : s));  /* stuck, then sliding forward */
+            }
+        }
+        CHECK_NEAR(err, 0, 1e-6 * ka * 3);
+    }
+    run_free(&r);
+}
+
 int main(void)
 {
     for (int s = 1; s >= -1; s -= 2) {     /* then everything mirrored */
@@ -381,6 +412,7 @@ int main(void)
         test_backlash(10.0 * s);
         test_spring_mass(0.1 * s);
         test_speed_damper(3.0 * s);
+        test_friction_ramp(2.0 * s);
     }
     test_hard_stop(1, 0);                  /* pushed on: stays at the stop */
     test_hard_stop(-1, 2);                 /* pulled back: leaves at once */
