@@ -142,23 +142,6 @@ double meas_rms(const double *t, const double *y, size_t n)
     return sqrt(s / T);
 }
 
-/* Continuous least-squares line a + b (t - tm) of the linear interpolant. */
-static void ls_line(const double *t, const double *y, size_t n, double *a, double *b, double *tm)
-{
-    double T = t[n - 1] - t[0];
-    *tm = 0.5 * (t[0] + t[n - 1]);
-    *a = meas_mean(t, y, n);
-    *b = 0;
-    if (!(T > 0))
-        return;
-    double s = 0;
-    for (size_t i = 1; i < n; i++) {
-        double h = t[i] - t[i - 1], ua = t[i - 1] - *tm, ub = t[i] - *tm;
-        s += h / 6 * (2 * y[i - 1] * ua + y[i - 1] * ub + y[i] * ua + 2 * y[i] * ub);
-    }
-    *b = s / (T * T * T / 12);
-}
-
 /* Time of the vertex of the parabola through samples i-1, i, i+1. */
 static double vertex_time(const double *t, const double *r, size_t i)
 {
@@ -183,14 +166,14 @@ double meas_period(const double *t, const double *y, size_t n)
 {
     if (n < 3)
         return NAN;
-    double a, b, tm;
-    ls_line(t, y, n, &a, &b, &tm);
+    /* the maxima of the trace itself, as data cursors would be put on
+     * them (taking out a trend first moves them in a transient) */
     double *r = malloc(n * sizeof *r);
     if (!r)
         return NAN;
     double lo = INFINITY, hi = -INFINITY;
     for (size_t i = 0; i < n; i++) {
-        r[i] = y[i] - (a + b * (t[i] - tm));
+        r[i] = y[i];
         if (r[i] < lo)
             lo = r[i];
         if (r[i] > hi)

@@ -96,14 +96,33 @@ static void test_cross(void)
 
 static void test_period(void)
 {
-    /* a damped 2 Hz sine on a ramp: maxima 0.5 s apart (the ramp shifts each
-     * maximum by a fraction of a millisecond; the least-squares line removed
-     * first keeps that tiny) */
+    /* a damped 2 Hz sine on a ramp: the mean spacing of its maxima, found
+     * here as the zeros of y' from + to - (the ramp moves each one a little
+     * later than the sine's own) */
     size_t n = 20001;
     double *t = linspace(0, 5, n), *y = malloc(n * sizeof *y);
     for (size_t i = 0; i < n; i++)
         y[i] = exp(-0.3 * t[i]) * sin(2 * M_PI * 2 * t[i]) + 0.8 * t[i];
-    CHECK_REL(meas_period(t, y, n), 0.5, 2e-3);
+    double w = 4 * M_PI, tmax[16];
+    int nmax = 0;
+    for (double a = 0; a + 1e-3 < 5 && nmax < 16; a += 1e-3) {
+#define DY(x) (exp(-0.3 * (x)) * (w * cos(w * (x)) - 0.3 * sin(w * (x))) + 0.8)
+        double b = a + 1e-3;
+        if (DY(a) > 0 && DY(b) <= 0) {
+            for (int it = 0; it < 60; it++) {
+                double c = 0.5 * (a + b);
+                if (DY(c) > 0)
+                    a = c;
+                else
+                    b = c;
+            }
+            tmax[nmax++] = a;
+        }
+#undef DY
+    }
+    CHECK(nmax >= 9);
+    CHECK_REL(meas_period(t, y, n), (tmax[nmax - 1] - tmax[0]) / (nmax - 1), 1e-5);
+    CHECK(fabs(meas_period(t, y, n) - 0.5) > 1e-3);   /* not the sine's own period */
     /* an undamped sine: exact up to the parabola fit, 1e-6 */
     for (size_t i = 0; i < n; i++)
         y[i] = 3 * sin(2 * M_PI * 1.7 * t[i] + 0.4) - 2;
