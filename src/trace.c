@@ -111,12 +111,22 @@ static const uint64_t P10[20] = {
 /* The decimal digits of v > 0, most significant first; their count. */
 static int u64_digits(uint64_t v, char *d)
 {
-    char tmp[24];
-    int n = 0;
-    for (; v; v /= 10)
-        tmp[n++] = (char)('0' + v % 10);
-    for (int i = 0; i < n; i++)
-        d[i] = tmp[n - 1 - i];
+    static const char pairs[] = "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
+                                "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
+                                "8081828384858687888990919293949596979899";
+    int n = 1;
+    while (n < 20 && v >= P10[n])
+        n++;
+    int i = n;
+    for (; v >= 100; v /= 100) {            /* two digits a division */
+        i -= 2;
+        memcpy(d + i, pairs + 2 * (v % 100), 2);
+    }
+    if (v >= 10) {
+        i -= 2;
+        memcpy(d + i, pairs + 2 * v, 2);
+    } else
+        d[--i] = (char)('0' + v);
     return n;
 }
 
@@ -186,8 +196,8 @@ static int fmt_exact(char *out, double v)
             best -= step;
         if (!best)
             return -1;
-        nd = u64_digits(best, digits);
-        point = nd - p;
+        nd = u64_digits(best / step, digits);   /* its trailing zeros are known */
+        point = nd + k - p;
         while (nd > 1 && digits[nd - 1] == '0')
             nd--;
     }
