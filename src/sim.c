@@ -537,7 +537,7 @@ int sim_run(Model *m, const SimOpts *o)
         r.ncols += m->scope[s].n_cols;
     r.rowbuf = calloc(4 * (size_t)(r.ncols + 1), sizeof *r.rowbuf);
     r.scale = calloc((size_t)r.ncols + 1, sizeof *r.scale);
-    r.tol_rel = 0.1 * m->sim.reltol;     /* a tenth of the integration's own */
+    r.tol_rel = 0.2 * m->sim.reltol;     /* a fifth of the integration's own */
     r.tol_abs = 1e-12;
     r.cone = scope_cone(m);
     int show = o && o->progress && isatty(2);
