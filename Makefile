@@ -40,7 +40,7 @@ all: $(B)/flange $(B)/libflange-render.so
 # Not position-independent: the static libraries would cost thousands of
 # relocations at every start.
 $(B)/flange: $(CLI_O) $(ENGINE_O) $(BLOCKS_O)
-	$(CC) $(LDFLAGS) -no-pie -o $@ $^ $(ENGINE_LIBS)
+	$(CC) $(LDFLAGS) -no-pie -static-libgcc -o $@ $^ $(ENGINE_LIBS)
 
 $(B)/libflange-render.so: $(RENDER_O)
 	$(CC) $(LDFLAGS) -shared -o $@ $^ $(RENDER_LIBS)
