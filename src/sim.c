@@ -83,19 +83,26 @@ static void eval_derivs(Model *m)
 }
 
 /* The integrator's vectors are borrowed for the call: blocks read m->x. */
-static int rhs(double t, N_Vector y, N_Vector ydot, void *user)
+/* f = dx/dt at (t, x): outputs, then derivatives.  The buffers are
+ * borrowed for the call: blocks read and write through m->x and m->dx. */
+static void state_rate(Model *m, double t, double *x, double *f)
 {
-    Model *m = user;
-    double *x = m->x, *dx = m->dx;
-    m->x = N_VGetArrayPointer(y);
-    m->dx = N_VGetArrayPointer(ydot);
+    double *xs = m->x, *dxs = m->dx;
+    m->x = x;
+    m->dx = f;
     m->t = t;
     eval_outputs(m);
     eval_derivs(m);
     if (!m->nx)
-        m->dx[0] = 0;
-    m->x = x;
-    m->dx = dx;
+        f[0] = 0;
+    m->x = xs;
+    m->dx = dxs;
+}
+
+static int rhs(double t, N_Vector y, N_Vector ydot, void *user)
+{
+    Model *m = user;
+    state_rate(m, t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
     return m->failed ? -1 : 0;
 }
 
@@ -411,22 +418,6 @@ static void row_at(Run *r, double t, double *x, double *row)
     m->x = xs;
 }
 
-/* f = dx/dt at (t, x): outputs and derivatives, as the integrator sees them. */
-static void state_rate(Run *r, double t, double *x, double *f)
-{
-    Model *m = r->m;
-    double *xs = m->x, *dxs = m->dx;
-    m->x = x;
-    m->dx = f;
-    m->t = t;
-    eval_outputs(m);
-    eval_derivs(m);
-    if (!m->nx)
-        f[0] = 0;
-    m->x = xs;
-    m->dx = dxs;
-}
-
 /* The state inside the step [t0, t0 + h], theta in (0, 1): the quartic
  * through x0, x1 with slopes f0, f1 at the ends and the integrator's own
  * dense output xm at the midpoint (one interpolation per step, the rest
@@ -576,7 +567,7 @@ int sim_run(Model *m, const SimOpts *o)
         rc = integ_create(&r, t0);
     if (rc == 0) {
         memcpy(r.x0, m->x, (size_t)m->nx * sizeof *r.x0);
-        state_rate(&r, t0, r.x0, r.f0);
+        state_rate(m, t0, r.x0, r.f0);
     }
 
     while (rc == 0 && m->t < r.stop) {
@@ -596,7 +587,7 @@ int sim_run(Model *m, const SimOpts *o)
         m->n_steps++;
         memcpy(m->x, N_VGetArrayPointer(r.y), (size_t)m->nx * sizeof *m->x);
         memcpy(r.x1, m->x, (size_t)m->nx * sizeof *r.x1);
-        state_rate(&r, tret, r.x1, r.f1);     /* also the outputs at tret */
+        state_rate(m, tret, r.x1, r.f1);     /* also the outputs at tret */
         rc = record_refined(&r, tret);
         memcpy(r.x0, r.x1, (size_t)r.n * sizeof *r.x0);
         memcpy(r.f0, r.f1, (size_t)r.n * sizeof *r.f0);
@@ -636,7 +627,7 @@ int sim_run(Model *m, const SimOpts *o)
             }
             if (rc == 0) {     /* the state may have jumped: the next step starts here */
                 memcpy(r.x0, m->x, (size_t)m->nx * sizeof *r.x0);
-                state_rate(&r, m->t, r.x0, r.f0);
+                state_rate(m, m->t, r.x0, r.f0);
             }
         }
         if (show)
