@@ -113,15 +113,12 @@ void blk_warn(BlockCtx *c, const char *fmt, ...)
 
 /*---- ports ----*/
 
-static void set_names(char **names, int n, const char *prefix_unused)
+/* Port k is named by its number, "1".."n", until the block names it. */
+static char *number_name(int k)
 {
-    (void)prefix_unused;
-    for (int k = 0; k < n; k++) {
-        char buf[16];
-        snprintf(buf, sizeof buf, "%d", k + 1);
-        free(names[k]);
-        names[k] = strdup(buf);
-    }
+    char buf[16];
+    snprintf(buf, sizeof buf, "%d", k + 1);
+    return strdup(buf);
 }
 
 void blk_set_n_in(BlockCtx *c, int n)
@@ -131,14 +128,11 @@ void blk_set_n_in(BlockCtx *c, int n)
     free(c->in);
     c->in = calloc((size_t)(n > 0 ? n : 1), sizeof *c->in);
     c->n_in = n;
-    char **tmp = calloc((size_t)(n > 0 ? n : 1), sizeof *tmp);
-    set_names(tmp, n, "");
     for (int k = 0; k < n; k++) {
-        c->in[k].name = tmp[k];
+        c->in[k].name = number_name(k);
         c->in[k].src_blk = c->in[k].src_port = -1;
         c->in[k].feedthrough = (c->type->flags & BT_FEEDTHROUGH) != 0;
     }
-    free(tmp);
 }
 
 void blk_set_in_name(BlockCtx *c, int k, const char *name)
@@ -156,11 +150,8 @@ void blk_set_n_out(BlockCtx *c, int n)
     free(c->out);
     c->out = calloc((size_t)(n > 0 ? n : 1), sizeof *c->out);
     c->n_out = n;
-    char **tmp = calloc((size_t)(n > 0 ? n : 1), sizeof *tmp);
-    set_names(tmp, n, "");
     for (int k = 0; k < n; k++)
-        c->out[k].name = tmp[k];
-    free(tmp);
+        c->out[k].name = number_name(k);
 }
 
 void blk_set_out_name(BlockCtx *c, int k, const char *name)

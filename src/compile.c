@@ -1327,9 +1327,8 @@ done:
     return m;
 }
 
-static void free_pval(const ParamSpec *ps, PVal *p)
+static void free_pval(PVal *p)
 {
-    (void)ps;
     ex_free(&p->v);
     free(p->s);
     for (int i = 0; p->list && i < p->n_list; i++)
@@ -1351,7 +1350,7 @@ void model_free(Model *m)
     for (int i = 0; i < m->n_blk; i++) {
         BlockCtx *b = &m->blk[i];
         for (int k = 0; b->p && k < b->type->n_params; k++)
-            free_pval(&b->type->params[k], &b->p[k]);
+            free_pval(&b->p[k]);
         free(b->p);
         for (int k = 0; k < b->n_in; k++)
             free(b->in[k].name);
