@@ -10,7 +10,7 @@ LDFLAGS += $(SAN)
 B        = build
 
 # Debian 12 packages the build and the tests need (`make deps` installs them).
-DEB_PKGS = gcc make pkg-config libjansson-dev libsundials-dev liblapacke-dev \
+DEB_PKGS = gcc make pkg-config libjansson-dev libsundials-dev liblapacke-dev liblapack-dev libblas-dev libgfortran-12-dev \
            libosmesa6-dev libpng-dev libfreetype-dev libfftw3-dev fonts-dejavu-core
 
 ENGINE_O = $(B)/src/diag.o $(B)/src/expr.o $(B)/src/expr_fn.o $(B)/src/dgm_read.o \
