@@ -50,6 +50,7 @@ typedef struct Run {
     unsigned char *cone;    /* per block: a scope depends on it                 */
     double      last_rec;
     double      last_progress;   /* wall time of the last progress line */
+    int         progress_shown;
 } Run;
 
 /*---- evaluation ----*/
@@ -499,16 +500,24 @@ static int record_refined(Run *r, double t_end)
     return rc;
 }
 
-static void progress(Run *r, int force)
+/* A progress line on the terminal, for runs long enough to need one: the
+ * first after half a second, then four a second; the last only if any. */
+static double wall_s(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
-    double now = (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-    if (!force && now - r->last_progress < 0.25)
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static void progress(Run *r, int last)
+{
+    double now = wall_s();
+    if (last ? !r->progress_shown : now - r->last_progress < (r->progress_shown ? 0.25 : 0.5))
         return;
     r->last_progress = now;
+    r->progress_shown = 1;
     fprintf(stderr, "\r  t = %-10.4g of %g s (%3.0f%%)%s", r->m->t, r->stop,
-            100 * r->m->t / (r->stop > 0 ? r->stop : 1), force ? "\n" : "");
+            100 * r->m->t / (r->stop > 0 ? r->stop : 1), last ? "\n" : "");
 }
 
 int sim_run(Model *m, const SimOpts *o)
@@ -532,6 +541,7 @@ int sim_run(Model *m, const SimOpts *o)
     r.tol_abs = 1e-12;
     r.cone = scope_cone(m);
     int show = o && o->progress && isatty(2);
+    r.last_progress = wall_s();
     if (SUNContext_Create(NULL, &r.ctx) != 0) {
         diag_err(m->diag, m->file, 0, 0, "cannot create the SUNDIALS context");
         free(r.roots);
