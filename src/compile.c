@@ -601,16 +601,27 @@ static const char *near_block(Cx *cx, const Diagram *g, const char *name)
     return diag_nearest(name, cand, n);
 }
 
-/* Resolve "Block.port" / "Block" written in diagram g (prefix) to a block
- * signal port: dir 0 = an input ("to"), 1 = an output ("from"). */
-static int resolve_signal(Cx *cx, const Diagram *g, const char *prefix, const char *ref,
-                          int dir, DgLoc at, PortRef *out)
+/* The flattened block at prefix + name (+ "/" + inner), or -1.  Names have
+ * no length limit, so neither has the path. */
+static int find_path(Cx *cx, const char *prefix, const char *name, const char *inner)
 {
-    const char *dot = strchr(ref, '.');
-    size_t lb = dot ? (size_t)(dot - ref) : strlen(ref);
-    char bname[512];
-    snprintf(bname, sizeof bname, "%.*s", (int)lb, ref);
-    const char *port = dot ? dot + 1 : NULL;
+    size_t n = strlen(prefix) + strlen(name) + (inner ? strlen(inner) + 1 : 0) + 1;
+    char *path = malloc(n);
+    if (inner)
+        snprintf(path, n, "%s%s/%s", prefix, name, inner);
+    else
+        snprintf(path, n, "%s%s", prefix, name);
+    int bi = map_get(&cx->paths, path);
+    free(path);
+    return bi;
+}
+
+/* Resolve "Block.port" / "Block" written in diagram g (prefix) to a block
+ * signal port: dir 0 = an input ("to"), 1 = an output ("from");
+ * bname and port are ref split at its first '.'. */
+static int resolve_signal_in(Cx *cx, const Diagram *g, const char *prefix, const char *ref,
+                             const char *bname, const char *port, int dir, DgLoc at, PortRef *out)
+{
     const DgBlock *db = NULL;
     for (int k = 0; k < g->n_blocks; k++)
         if (strcmp(g->blocks[k].name, bname) == 0)
@@ -621,7 +632,6 @@ static int resolve_signal(Cx *cx, const Diagram *g, const char *prefix, const ch
                bname, near ? " (did you mean '" : "", near ? near : "", near ? "'?)" : "");
         return -1;
     }
-    char path[1024];
     const BlockType *t = reg_find(db->type);
     if (t && (t->flags & BT_SUBSYSTEM)) {
         /* a subsystem's terminal: the Inport (to) / Outport (from) block inside */
@@ -647,13 +657,11 @@ static int resolve_signal(Cx *cx, const Diagram *g, const char *prefix, const ch
                    dir ? "from" : "to", ref, bname, dir ? "output" : "input", port ? port : "", dir ? "output" : "input", list);
             return -1;
         }
-        snprintf(path, sizeof path, "%s%s/%s", prefix, bname, sg->blocks[found].name);
-        out->blk = map_get(&cx->paths, path);
+        out->blk = find_path(cx, prefix, bname, sg->blocks[found].name);
         out->port = 0;
         return out->blk >= 0 ? 0 : -1;
     }
-    snprintf(path, sizeof path, "%s%s", prefix, bname);
-    int bi = map_get(&cx->paths, path);
+    int bi = find_path(cx, prefix, bname, NULL);
     if (bi < 0)
         return -1;
     BlockCtx *b = &cx->m->blk[bi];
@@ -682,6 +690,16 @@ static int resolve_signal(Cx *cx, const Diagram *g, const char *prefix, const ch
     out->blk = bi;
     out->port = p;
     return 0;
+}
+
+static int resolve_signal(Cx *cx, const Diagram *g, const char *prefix, const char *ref,
+                          int dir, DgLoc at, PortRef *out)
+{
+    const char *dot = strchr(ref, '.');
+    char *bname = strndup(ref, dot ? (size_t)(dot - ref) : strlen(ref));
+    int rc = resolve_signal_in(cx, g, prefix, ref, bname, dot ? dot + 1 : NULL, dir, at, out);
+    free(bname);
+    return rc;
 }
 
 static int connect_signals(Cx *cx, const Diagram *g, const char *prefix)
@@ -728,14 +746,11 @@ static int uf_find(int *par, int k)
     return k;
 }
 
-/* Key of a physical port reference written in g; -1 after an error. */
-static int resolve_phys(Cx *cx, const Diagram *g, const char *prefix, const char *ref, DgLoc at)
+/* Key of a physical port reference written in g; -1 after an error.
+ * bname and port are ref split at its first '.'. */
+static int resolve_phys_in(Cx *cx, const Diagram *g, const char *prefix, const char *ref,
+                           const char *bname, const char *port, DgLoc at)
 {
-    const char *dot = strchr(ref, '.');
-    size_t lb = dot ? (size_t)(dot - ref) : strlen(ref);
-    char bname[512], path[1200];
-    snprintf(bname, sizeof bname, "%.*s", (int)lb, ref);
-    const char *port = dot ? dot + 1 : NULL;
     const DgBlock *db = NULL;
     for (int k = 0; k < g->n_blocks; k++)
         if (strcmp(g->blocks[k].name, bname) == 0)
@@ -765,12 +780,10 @@ static int resolve_phys(Cx *cx, const Diagram *g, const char *prefix, const char
                    bname, port ? port : "", list);
             return -1;
         }
-        snprintf(path, sizeof path, "%s%s/%s", prefix, bname, sg->blocks[found].name);
-        int bi = map_get(&cx->paths, path);
+        int bi = find_path(cx, prefix, bname, sg->blocks[found].name);
         return bi >= 0 ? cx->pkey0[bi] : -1;
     }
-    snprintf(path, sizeof path, "%s%s", prefix, bname);
-    int bi = map_get(&cx->paths, path);
+    int bi = find_path(cx, prefix, bname, NULL);
     if (bi < 0)
         return -1;
     BlockCtx *b = &cx->m->blk[bi];
@@ -823,6 +836,15 @@ static int resolve_phys(Cx *cx, const Diagram *g, const char *prefix, const char
         return -1;
     }
     return cx->pkey0[bi] + p;
+}
+
+static int resolve_phys(Cx *cx, const Diagram *g, const char *prefix, const char *ref, DgLoc at)
+{
+    const char *dot = strchr(ref, '.');
+    char *bname = strndup(ref, dot ? (size_t)(dot - ref) : strlen(ref));
+    int key = resolve_phys_in(cx, g, prefix, ref, bname, dot ? dot + 1 : NULL, at);
+    free(bname);
+    return key;
 }
 
 static const char *dom_name(Domain d)

@@ -763,6 +763,19 @@ static int e_fail(Ev *ev, const Node *n, int at_start, const char *fmt, ...)
     return -1;
 }
 
+/* Count n elements as held while a sibling is evaluated (release() undoes it);
+ * -1 when the evaluation would hold more than MAX_HELD at once. */
+static int hold(Ev *ev, const Node *at, double n)
+{
+    if (ev->held + n > MAX_HELD)
+        return e_fail(ev, at, 1, "expression is too large: its intermediate results would hold "
+                      "more than %.0f elements at once", MAX_HELD);
+    ev->held += n;
+    return 0;
+}
+
+static void release(Ev *ev, double n) { ev->held -= n; }
+
 static int unknown_name(Ev *ev, const Node *n)
 {
     const char *hint = ex_suggest(ev->s, n->name);
@@ -775,6 +788,7 @@ static int call_builtin(Ev *ev, const Node *n, const Builtin *b, const EndCtx *e
 {
     ExVal a[3] = { EMPTY, EMPTY, EMPTY };
     int na = n->kind == N_CALL ? n->nkid : 0, rc = -1;
+    double held = 0;
     if (na < b->amin || na > b->amax) {
         if (b->amin == b->amax)
             return e_fail(ev, n, 0, "wrong number of arguments for '%s': expected %d, got %d",
@@ -789,9 +803,15 @@ static int call_builtin(Ev *ev, const Node *n, const Builtin *b, const EndCtx *e
         }
         if (eval(ev, n->kid[k], ec, &a[k]))
             goto done;
+        if (k + 1 < na) {
+            if (hold(ev, n->kid[k], numel(&a[k])))
+                goto done;
+            held += numel(&a[k]);
+        }
     }
     rc = b->fn(ev, n, b, a, na, out);
 done:
+    release(ev, held);
     for (int k = 0; k < na; k++)
         ex_free(&a[k]);
     return rc;
@@ -894,10 +914,17 @@ static int index_read(Ev *ev, const Node *n, const ExVal *base, ExVal *out)
     }
     if (eval_index(ev, n->kid[0], n->name, base, 0, 2, base->rows, "row index", &I))
         return -1;
-    if (eval_index(ev, n->kid[1], n->name, base, 1, 2, base->cols, "column index", &J)) {
+    if (hold(ev, n->kid[0], (double)I.n)) {
         free(I.k);
         return -1;
     }
+    rc = eval_index(ev, n->kid[1], n->name, base, 1, 2, base->cols, "column index", &J);
+    release(ev, (double)I.n);
+    if (rc) {
+        free(I.k);
+        return -1;
+    }
+    rc = -1;
     long nr = idx_count(&I, base->rows), nc = idx_count(&J, base->cols);
     if (!exi_val_new(ev->err, n->line, n->col, nr, nc, out)) {
         for (long i = 0; i < nr; i++)
@@ -968,11 +995,19 @@ static int eval_binary(Ev *ev, const Node *n, const EndCtx *ec, ExVal *out)
         return eval_shortcircuit(ev, n, ec, out);
     if (eval(ev, n->kid[0], ec, &a))
         return -1;
-    if (eval(ev, n->kid[1], ec, &b)) {
+    double na = numel(&a);
+    if (hold(ev, n->kid[0], na)) {
         ex_free(&a);
         return -1;
     }
-    double na = numel(&a), nb = numel(&b);
+    rc = eval(ev, n->kid[1], ec, &b);
+    release(ev, na);
+    if (rc) {
+        ex_free(&a);
+        return -1;
+    }
+    rc = -1;
+    double nb = numel(&b);
     switch (n->op) {
     case T_STAR:
         if (na == 1 || nb == 1)
@@ -1003,7 +1038,7 @@ static int eval_binary(Ev *ev, const Node *n, const EndCtx *ec, ExVal *out)
             rc = e_fail(ev, n, 0, "'^' needs a square matrix and a scalar exponent, not %s ^ %s "
                         "(use '.^' for the element-wise power)",
                         exi_dimstr(d1, sizeof d1, &a), exi_dimstr(d2, sizeof d2, &b));
-        else if (!(b.v[0] >= 0 && b.v[0] == floor(b.v[0])))
+        else if (!(b.v[0] >= 0 && b.v[0] == floor(b.v[0]) && isfinite(b.v[0])))
             rc = e_fail(ev, n, 0, "matrix power with the exponent %s is not supported (only "
                         "non-negative integers; use '.^' for the element-wise power)",
                         exi_numstr(d1, sizeof d1, b.v[0]));
@@ -1062,8 +1097,10 @@ static int eval_range(Ev *ev, const Node *n, const EndCtx *ec, ExVal *out)
         return exi_make_scalar(ev, n, NAN, out);
     if (s == 0 || (s > 0 && a > z) || (s < 0 && a < z))
         return exi_val_new(ev->err, n->line, n->col, 1, 0, out);
-    /* count with a tolerance, so 0:0.1:0.3 has four elements */
-    double tol = 3 * DBL_EPSILON * fmax(fabs(a), fabs(z)) / fabs(s);
+    /* count with a tolerance, so 0:0.1:0.3 has four elements; at most half a
+     * step, or huge bounds with a small step (1e308:1e308) would count a
+     * rounding error of many steps as elements */
+    double tol = fmin(3 * DBL_EPSILON * fmax(fabs(a), fabs(z)) / fabs(s), 0.5);
     double q = (z - a) / s, cnt = floor(q + tol) + 1;
     if (!isfinite(q) || cnt > MAX_ELEMS)
         return e_fail(ev, n, 0, "the range %s:%s:%s has too many elements",
@@ -1074,9 +1111,10 @@ static int eval_range(Ev *ev, const Node *n, const EndCtx *ec, ExVal *out)
     long m = out->cols;
     /* the upper half counts back from the end, which is the exact bound
      * when the steps reach it (MATLAB does the same) */
-    double last = fabs(a + (m - 1) * s - z) <= tol * fabs(s) ? z : a + (m - 1) * s;
+    double last = m == 1 ? a : fabs(a + (m - 1) * s - z) <= tol * fabs(s) ? z : a + (m - 1) * s;
+    /* k == m - 1 is set directly: 0 * s is NaN for an infinite step (1:inf:5) */
     for (long k = 0; k < m; k++)
-        out->v[k] = k < m / 2 ? a + k * s : last - (m - 1 - k) * s;
+        out->v[k] = k < m / 2 ? a + k * s : k == m - 1 ? last : last - (m - 1 - k) * s;
     return 0;
 }
 
@@ -1140,6 +1178,7 @@ static int concat(Ev *ev, const Node *const *at, ExVal *blk, int m, int horiz, E
 static int eval_matrix(Ev *ev, const Node *n, const EndCtx *ec, ExVal *out)
 {
     int rc = -1, first = 0, r = 0;
+    double total = 0;   /* the result holds every element: stop before holding too many */
     if (n->nrow == 0) {
         *out = EMPTY;
         return 0;
@@ -1153,15 +1192,25 @@ static int eval_matrix(Ev *ev, const Node *n, const EndCtx *ec, ExVal *out)
     }
     for (r = 0; r < n->nrow; first += n->rowlen[r], r++) {
         const Node *const *kid = (const Node *const *)n->kid + first;
-        for (int k = 0; k < n->rowlen[r]; k++)
+        for (int k = 0; k < n->rowlen[r]; k++) {
             if (eval(ev, kid[k], ec, &el[first + k]))
                 goto done;
+            if (total + numel(&el[first + k]) > MAX_ELEMS) {
+                e_fail(ev, kid[k], 1, "concatenation result is too large (limit %.0f elements)",
+                       MAX_ELEMS);
+                goto done;
+            }
+            if (hold(ev, kid[k], numel(&el[first + k])))
+                goto done;
+            total += numel(&el[first + k]);
+        }
         row_at[r] = kid[0];
         if (concat(ev, kid, el + first, n->rowlen[r], 1, &rows[r]))
             goto done;
     }
     rc = concat(ev, row_at, rows, n->nrow, 0, out);
 done:
+    release(ev, total);
     for (int k = 0; el && k < n->nkid; k++)
         ex_free(&el[k]);
     for (int k = 0; rows && k < n->nrow; k++)
@@ -1240,10 +1289,17 @@ static int assign_indexed(Ev *ev, ExScope *s, const Node *lhs, const ExVal *rhs)
         return -1;
     /* indices first: they may read the variable itself, as in v(v(1)) = 0 */
     if (eval_index(ev, lhs->kid[0], name, cur ? cur : &EMPTY, 0, lhs->nkid, -1,
-                   lhs->nkid == 1 ? "index" : "row index", &I) ||
-        (lhs->nkid == 2 && eval_index(ev, lhs->kid[1], name, cur ? cur : &EMPTY, 1, 2, -1,
-                                      "column index", &J)))
+                   lhs->nkid == 1 ? "index" : "row index", &I))
         goto done;
+    if (lhs->nkid == 2) {
+        if (hold(ev, lhs->kid[0], (double)I.n))
+            goto done;
+        int jrc = eval_index(ev, lhs->kid[1], name, cur ? cur : &EMPTY, 1, 2, -1,
+                             "column index", &J);
+        release(ev, (double)I.n);
+        if (jrc)
+            goto done;
+    }
     /* a variable of this scope is changed in place (no copy per statement);
      * one of a parent scope is copied into this one */
     own = exi_scope_find(s, name);
@@ -1284,6 +1340,12 @@ static int assign_indexed(Ev *ev, ExScope *s, const Node *lhs, const ExVal *rhs)
         long ni = I.all ? (v.rows ? v.rows : nr == 1 ? 1 : rhs->rows) : I.n;
         long nj = J.all ? (v.cols ? v.cols : nr == 1 ? 1 : rhs->cols) : J.n;
         long cnt = ni * nj;
+        /* repeated indices can ask for more writes than the value has elements */
+        if ((double)ni * nj > MAX_ELEMS) {
+            e_fail(ev, lhs, 0, "indexed assignment to %ldx%ld elements of '%s' is too large "
+                   "(limit %.0f elements)", ni, nj, name, MAX_ELEMS);
+            goto done;
+        }
         if (nr == 0 && cnt > 0) {
             e_fail(ev, lhs, 0, "deleting elements with '%s(...) = []' is not supported", name);
             goto done;
@@ -1353,7 +1415,7 @@ int ex_eval(const ExScope *s, const char *text, ExVal *out, ExError *err)
         p_unexpected(&P, CUR(&P), CUR(&P)->k == T_ASSIGN ? " (use '==' to compare)" : NULL);
         goto done;
     }
-    Ev ev = { s, err };
+    Ev ev = { s, err, 0 };
     rc = eval(&ev, n, NULL, out);
 done:
     arena_free(&P.A);
@@ -1380,7 +1442,7 @@ int ex_run(ExScope *s, const char *text, ExError *err)
     if (lex_all(text, &t, err))
         return -1;
     Parser P = { t, 0, text, err, NULL, 0, 0, 0 };
-    Ev ev = { s, err };
+    Ev ev = { s, err, 0 };
     int rc = 0;
     for (;;) {
         while (CUR(&P)->k != T_EOF && is_sep(CUR(&P)->k))

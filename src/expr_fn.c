@@ -36,6 +36,10 @@ int exi_set_err(ExError *e, int line, int col, const char *fmt, ...)
 
 /*==== values ====*/
 
+/* Most multiply-adds one matrix product (or a whole matrix power) may take,
+ * about a second: ones(3000) * ones(3000) must fail, not run for a minute. */
+#define MAX_MATMUL_WORK 1e9
+
 void ex_free(ExVal *v)
 {
     if (!v)
@@ -357,6 +361,10 @@ int exi_matmul(ExError *err, int line, int col, const ExVal *a, const ExVal *b, 
                            "incompatible sizes %s and %s for '*' (inner dimensions must agree; "
                            "use '.*' for the element-wise product)",
                            exi_dimstr(d1, sizeof d1, a), exi_dimstr(d2, sizeof d2, b));
+    if ((double)a->rows * a->cols * b->cols > MAX_MATMUL_WORK)
+        return exi_set_err(err, line, col, "the product %s * %s is too large (limit %.0f "
+                           "multiply-adds)", exi_dimstr(d1, sizeof d1, a),
+                           exi_dimstr(d2, sizeof d2, b), MAX_MATMUL_WORK);
     if (exi_val_new(err, line, col, a->rows, b->cols, out))
         return -1;
     int n = a->cols, nc = b->cols;
@@ -375,6 +383,12 @@ int exi_matpow(ExError *err, int line, int col, const ExVal *a, double p, ExVal 
 {
     ExVal base, acc, tmp;
     int n = a->rows;
+    char d1[32], d2[32];
+    /* squaring takes up to two products per bit of p */
+    if (!isfinite(p) || (double)n * n * n * 2 * (floor(log2(p + 1)) + 1) > MAX_MATMUL_WORK)
+        return exi_set_err(err, line, col, "the matrix power %s ^ %s is too large (limit %.0f "
+                           "multiply-adds)", exi_dimstr(d1, sizeof d1, a),
+                           exi_numstr(d2, sizeof d2, p), MAX_MATMUL_WORK);
     if (exi_val_new(err, line, col, n, n, &acc))
         return -1;
     for (long k = 0; k < (long)n * n; k++)

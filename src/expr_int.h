@@ -15,6 +15,10 @@
 /* Largest array an expression may create: zeros(1e6) or 1:inf must fail
  * with a message, not exhaust memory. */
 #define MAX_ELEMS 10000000.0
+/* Largest total of the intermediate results one evaluation may hold at once:
+ * without it, nesting ones(1e7,1)+(ones(1e7,1)+(...)) keeps one large value
+ * per level alive. */
+#define MAX_HELD (4 * MAX_ELEMS)
 
 static const ExVal EMPTY = { 0, 0, NULL };
 
@@ -116,6 +120,7 @@ int exi_transpose(ExError *err, int line, int col, const ExVal *a, ExVal *out);
 typedef struct Ev {
     const ExScope *s;
     ExError *err;
+    double held;   /* elements of results kept while a sibling is evaluated */
 } Ev;
 
 typedef struct Builtin Builtin;

@@ -950,6 +950,57 @@ static void test_long_script(void)
     free(text);
 }
 
+/* Inputs found by the expression fuzzer (tests/fuzz/fuzz_expr.c): each once
+ * hung, allocated without bound or gave a wrong value. */
+static void test_fuzz_regressions(void)
+{
+    ExScope *s = ex_scope_new(NULL);
+    set_vec(s, "M", 2, 2, (const double[]){ 1, 2, 3, 4 });
+    /* matrix power by squaring never reached p == 0 for p = Inf */
+    CHECK(err_is(s, "M^inf", "matrix power with the exponent Inf is not supported", 1, 2));
+    CHECK(err_is(s, "zeros(0)^Inf", "matrix power with the exponent Inf is not supported", 1, 9));
+    /* products and powers whose work, not size, is unbounded */
+    CHECK(err_is(s, "ones(3000)*ones(3000)",
+                 "the product 3000x3000 * 3000x3000 is too large (limit 1000000000 multiply-adds)",
+                 1, 11));
+    CHECK(err_is(s, "ones(100)^1e300", "the matrix power 100x100 ^ 1e+300 is too large", 1, 10));
+    CHECK(MAT(s, "M^2", 2, 2, 7, 10, 15, 22));
+    /* ones(3)^p = 3^(p-1) ones(3) */
+    CHECK(MAT(s, "ones(3)^40 / 3^39", 3, 3, 1, 1, 1, 1, 1, 1, 1, 1, 1));
+    /* a matrix literal held every element before checking the total size */
+    CHECK(err_is(s, "[ones(1e7,1) ones(1e7,1)]", "concatenation result is too large", 1, 14));
+    CHECK(err_is(s, "[ones(1,6e6); ones(1,6e6)]", "concatenation result is too large", 1, 15));
+    CHECK(size_is(s, "[ones(1,5e6) ones(1,5e6)]", 1, 10000000));
+    /* repeated indices asked for 1e14 writes into a 2x2 matrix */
+    CHECK(run_err_is("a = [1 2; 3 4]; a(ones(1,4e3), ones(1,4e3)) = 1",
+                     "indexed assignment to 4000x4000 elements of 'a' is too large", 1, 17));
+    {
+        ExScope *t = ex_scope_new(NULL);
+        ExError e;
+        CHECK(ex_run(t, "a = [1 2; 3 4]; a(ones(1,3), [2 2]) = 9", &e) == 0);
+        CHECK(MAT(t, "a", 2, 2, 1, 9, 3, 4));
+        ex_scope_free(t);
+    }
+    /* an infinite step: 0 * Inf made the only element NaN */
+    CHECK(MAT(s, "1:inf:5", 1, 1, 1));
+    CHECK(MAT(s, "5:-inf:1", 1, 1, 5));
+    /* huge bounds with a small step: the tolerance counted rounding as elements */
+    CHECK(MAT(s, "1e308:1e308", 1, 1, 1e308));
+    CHECK_NEAR(sc(s, "numel(1e16:1:1e16+4)"), 5, 0);
+    CHECK(MAT(s, "0:0.1:0.3", 1, 4, 0, 0.1, 0.2, 0.3));
+    /* each nesting level kept an 80 MB operand alive (200 levels: 16 GB);
+     * three held operands are fine, the fifth is refused */
+    CHECK(size_is(s, "ones(1e7,1)+(ones(1e7,1)+(ones(1e7,1)+1))", 10000000, 1));
+    CHECK(err_is(s, "ones(1e7,1)+(ones(1e7,1)+(ones(1e7,1)+(ones(1e7,1)+(ones(1e7,1)+1))))",
+                 "intermediate results would hold more than 40000000 elements", 1, 58));
+    CHECK(err_is(s, "max(ones(1e7,1), max(ones(1e7,1), max(ones(1e7,1), max(ones(1e7,1), "
+                 "max(ones(1e7,1), 2)))))", "would hold more than 40000000 elements", 1, 78));
+    /* the left side's count is released before the right side runs */
+    CHECK_NEAR(sc(s, "sum((ones(1e7,1)+(ones(1e7,1)+1)) + (ones(1e7,1)+(ones(1e7,1)+1)))"),
+               6e7, 0);
+    ex_scope_free(s);
+}
+
 int main(void)
 {
     test_literals();
@@ -968,5 +1019,6 @@ int main(void)
     test_errors();
     test_script_errors();
     test_long_script();
+    test_fuzz_regressions();
     return MT_DONE();
 }
