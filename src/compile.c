@@ -673,7 +673,10 @@ static int resolve_signal_in(Cx *cx, const Diagram *g, const char *prefix, const
     if (p < 0) {
         char list[2048];
         list_names(list, sizeof list, names, n);
-        if (!port && n > 1)
+        if (n == 0)
+            err_at(cx, g->file, at, "signal %s '%s': block '%s' (%s) has no %ss", dir ? "from" : "to", ref,
+                   bname, b->type->name, dir ? "output" : "input");
+        else if (!port && n > 1)
             err_at(cx, g->file, at, "signal %s '%s': block '%s' has %d %ss; name one (%s)",
                    dir ? "from" : "to", ref, bname, n, dir ? "output" : "input", list);
         else {
