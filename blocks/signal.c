@@ -236,7 +236,8 @@ static int ops_ports(BlockCtx *c, int idx, char pos, char neg)
         return blk_perror(c, idx, "\"%s\" has no operators; write one '%c' or '%c' per input",
                           s, pos, neg);
     if (n > 1000)
-        return blk_perror(c, idx, "%d inputs is too many (at most 1000)", n);
+        return n < 100000 ? blk_perror(c, idx, "%d inputs is too many (at most 1000)", n)
+                          : blk_perror(c, idx, "\"%.24s\" asks for far too many inputs (at most 1000)", s);
     blk_set_n_in(c, n);
     return 0;
 }
