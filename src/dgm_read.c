@@ -395,14 +395,26 @@ static int load_text(const char *path, char **text, size_t *len)
     FILE *f = fopen(path, "rb");
     if (!f)
         return errno;
+    /* a diagram or script is text of human size: stop at 64 MiB (a path to
+     * a device such as /dev/zero would otherwise be read for ever) */
+    enum { MAX_TEXT = 64 << 20 };
     size_t n = 0, cap = 4096;
     char *s = malloc(cap);
-    for (size_t k; (k = fread(s + n, 1, cap - n - 1, f)) > 0;) {
+    int e = s ? 0 : ENOMEM;
+    for (size_t k; !e && (k = fread(s + n, 1, cap - n - 1, f)) > 0;) {
         n += k;
-        if (cap - n - 1 == 0)
-            s = realloc(s, cap *= 2);
+        if (n >= MAX_TEXT)
+            e = EFBIG;
+        else if (cap - n - 1 == 0) {
+            char *t = realloc(s, cap *= 2);
+            if (t)
+                s = t;
+            else
+                e = ENOMEM;
+        }
     }
-    int e = ferror(f) ? (errno ? errno : EIO) : 0;
+    if (!e && ferror(f))
+        e = errno ? errno : EIO;
     fclose(f);
     if (e) {
         free(s);

@@ -47,6 +47,7 @@ expect 1 "unknown --set block" -- $F check models/examples/first_order.json --se
 expect 1 "unknown --set param" -- $F check models/examples/first_order.json --set "Lag.dem=[1 2]"; has "unknown --set param" "has no parameter 'dem' (did you mean 'den'?)"
 expect 1 "unknown variable" -- $F check models/examples/first_order.json --set "K=2"; has "unknown variable" "no variable 'K'"
 expect 1 "signal from a block without outputs" -- $F check $FX/no_outputs.json; has "signal from a block without outputs" "$FX/no_outputs.json:2:16: error: signal from 'S': block 'S' (Scope) has no outputs"
+expect 1 "subsystem file that never ends" -- timeout 60 $F check $FX/dev_zero.json; has "subsystem file that never ends" "cannot read subsystem file '/dev/zero': File too large"
 expect 1 "algebraic loop" -- $F run models/examples/err_algebraic_loop.json --no-png -o "$T/x"; has "algebraic loop" "algebraic loop"
 expect 1 "blocks typo" -- $F blocks Inerta; has "blocks typo" "did you mean 'Inertia'?"
 expect 0 "check ok" -- $F check models/mechanical_domain_2.json; has "check ok" "ok ("
