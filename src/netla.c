@@ -925,6 +925,24 @@ static int run(Ctx *c, NetRed *r)
     return 0;
 }
 
+/* Entries of an output map (rows x cols, row-major) that are round-off of
+ * the factorizations, below 1e-13 of the largest in their column, are set to
+ * exactly zero: a node held still by a constraint then reads exactly 0, not
+ * 1e-17 (which a scope would draw at full scale). */
+static void flush_noise(double *M, int rows, int cols)
+{
+    if (!M)
+        return;
+    for (int k = 0; k < cols; k++) {
+        double big = 0;
+        for (int j = 0; j < rows; j++)
+            big = fmax(big, fabs(M[(size_t)j * cols + k]));
+        for (int j = 0; j < rows; j++)
+            if (fabs(M[(size_t)j * cols + k]) < 1e-13 * big)
+                M[(size_t)j * cols + k] = 0;
+    }
+}
+
 int netla_reduce(const NetSys *s, NetRed *r, char *err, size_t errlen)
 {
     memset(r, 0, sizeof *r);
@@ -940,8 +958,18 @@ int netla_reduce(const NetSys *s, NetRed *r, char *err, size_t errlen)
     int rc = run(c, r);
     arena_free(c);
     free(c);
-    if (rc) netla_free(r);
-    return rc;
+    if (rc) {
+        netla_free(r);
+        return rc;
+    }
+    flush_noise(r->Pe, r->ne, r->nx);
+    flush_noise(r->Qe, r->ne, r->nu);
+    flush_noise(r->Pi, r->nl, r->nx);
+    flush_noise(r->Qi, r->nl, r->nu);
+    flush_noise(r->Pl, r->nc, r->nx);
+    flush_noise(r->Ql, r->nc, r->nu);
+    flush_noise(r->Qld, r->nc, r->nu);
+    return 0;
 }
 
 void netla_free(NetRed *r)

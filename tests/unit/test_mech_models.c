@@ -161,6 +161,12 @@ static void test_run2(void)
     CHECK_NEAR(1e3 * first_off(&tr, FRC, 0, 1e-6), 9.165, 0.1);
     CHECK_NEAR(1e3 * first_off(&tr, FRC, 0, 1e-6), 1e3 * sqrt(2 * 0.003 * 0.014 / 1), 0.01);
     CHECK(m->net[0]->nx == 2);                    /* contact, stuck vehicle */
+    /* held by its frictions through the impact, the vehicle reads exactly 0
+     * (not the round-off of the reduction) */
+    size_t moved = 0;
+    for (size_t i = 0; i < tr.n; i++)
+        moved += tr.y[VEH][i] != 0;
+    CHECK(moved == 0);
     done(m, &tr, &cap);
 }
 
