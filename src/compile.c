@@ -260,8 +260,7 @@ static int apply_var_sets(Cx *cx, ExScope *s)
         if (!ex_scope_get(s, lhs)) {
             const char *near = ex_suggest(s, lhs);
             diag_err(cx->d, NULL, 0, 0, "--set %s=%s: the model has no variable '%s'%s%s%s",
-                     lhs, cx->set[k].expr, lhs, near ? " (did you mean '" : "",
-                     near ? near : "", near ? "'?)" : "");
+                     lhs, cx->set[k].expr, lhs, DIAG_DYM(near));
             diag_hint(cx->d, "set a block parameter with --set \"Block.param=EXPR\"");
             rc = -1;
             continue;
@@ -629,7 +628,7 @@ static int resolve_signal_in(Cx *cx, const Diagram *g, const char *prefix, const
     if (!db) {
         const char *near = near_block(cx, g, bname);
         err_at(cx, g->file, at, "signal %s '%s': no block named '%s'%s%s%s", dir ? "from" : "to", ref,
-               bname, near ? " (did you mean '" : "", near ? near : "", near ? "'?)" : "");
+               bname, DIAG_DYM(near));
         return -1;
     }
     const BlockType *t = reg_find(db->type);
@@ -683,7 +682,7 @@ static int resolve_signal_in(Cx *cx, const Diagram *g, const char *prefix, const
             const char *near = port ? diag_nearest(port, (const char *const *)names, n) : NULL;
             err_at(cx, g->file, at, "signal %s '%s': block '%s' (%s) has no %s '%s'%s%s%s (its %ss: %s)",
                    dir ? "from" : "to", ref, bname, b->type->name, dir ? "output" : "input",
-                   port ? port : "", near ? " (did you mean '" : "", near ? near : "", near ? "'?)" : "",
+                   port ? port : "", DIAG_DYM(near),
                    dir ? "output" : "input", list);
         }
         free(names);
@@ -761,7 +760,7 @@ static int resolve_phys_in(Cx *cx, const Diagram *g, const char *prefix, const c
     if (!db) {
         const char *near = near_block(cx, g, bname);
         err_at(cx, g->file, at, "node: no block named '%s'%s%s%s", bname,
-               near ? " (did you mean '" : "", near ? near : "", near ? "'?)" : "");
+               DIAG_DYM(near));
         return -1;
     }
     const BlockType *t = reg_find(db->type);
@@ -827,8 +826,7 @@ static int resolve_phys_in(Cx *cx, const Diagram *g, const char *prefix, const c
             snprintf(list + l, sizeof list - l, "%s'%s'", k ? ", " : "", names[k]);
         }
         err_at(cx, g->file, at, "node: block '%s' (%s) has no physical port '%s'%s%s%s (its ports: %s)",
-               bname, b->type->name, port, near ? " (did you mean '" : "", near ? near : "",
-               near ? "'?)" : "", list);
+               bname, b->type->name, port, DIAG_DYM(near), list);
         return -1;
     }
     if (b->phys_off[p] == 1) {
@@ -1276,8 +1274,7 @@ Model *model_compile(Diagram *dg, const SetArg *set, int n_set, DiagList *d)
                 }
                 const char *near = diag_nearest(dot + 1, cand, nc);
                 diag_err(d, NULL, 0, 0, "--set %s=%s: subsystem '%s' has no mask parameter '%s'%s%s%s", lhs,
-                         set[k].expr, path, dot + 1, near ? " (did you mean '" : "", near ? near : "",
-                         near ? "'?)" : "");
+                         set[k].expr, path, dot + 1, DIAG_DYM(near));
                 diag_hint(d, "its mask parameters: %s", nc ? list : "none");
             } else if (bi < 0) {
                 const char *cand[1024];
@@ -1288,7 +1285,7 @@ Model *model_compile(Diagram *dg, const SetArg *set, int n_set, DiagList *d)
                     cand[nc++] = cx.sub[s].prefix;
                 const char *near = diag_nearest(path, cand, nc);
                 diag_err(d, NULL, 0, 0, "--set %s=%s: no block '%s'%s%s%s", lhs, set[k].expr, path,
-                         near ? " (did you mean '" : "", near ? near : "", near ? "'?)" : "");
+                         DIAG_DYM(near));
             } else {
                 const BlockType *t = m->blk[bi].type;
                 const char *cand[128];
@@ -1296,8 +1293,7 @@ Model *model_compile(Diagram *dg, const SetArg *set, int n_set, DiagList *d)
                     cand[j] = t->params[j].name;
                 const char *near = diag_nearest(dot + 1, cand, t->n_params);
                 diag_err(d, NULL, 0, 0, "--set %s=%s: block '%s' (%s) has no parameter '%s'%s%s%s", lhs,
-                         set[k].expr, path, t->name, dot + 1, near ? " (did you mean '" : "", near ? near : "",
-                         near ? "'?)" : "");
+                         set[k].expr, path, t->name, dot + 1, DIAG_DYM(near));
             }
             rc = -1;
         }

@@ -211,8 +211,7 @@ static char *value_json(const Set *s, DgLoc at, const char *pname, int kind,
         }
         const char *near = diag_nearest(expr, cand, n);
         set_err(s, at, "parameter '%s': '%s' is not one of %s%s%s%s", pname, expr,
-                choices ? choices : "", near ? " (did you mean '" : "", near ? near : "",
-                near ? "'?)" : "");
+                choices ? choices : "", DIAG_DYM(near));
         return NULL;
     }
     if (kind == PK_BOOL && (strcmp(expr, "true") == 0 || strcmp(expr, "false") == 0))

@@ -646,7 +646,7 @@ static void read_sim(const Ctx *c, json_t *v, const DgTok *t)
                 static const char *const solvers[] = { "dopri", "bdf" };
                 const char *near = diag_nearest(sv, solvers, 2);
                 err(c, vt->loc, "simulation: unknown solver '%s'%s%s%s", sv,
-                    near ? " (did you mean '" : "", near ? near : "", near ? "'?)" : "");
+                    DIAG_DYM(near));
                 hint(c, "solvers: \"dopri\" (Dormand-Prince 5(4), the default) and "
                      "\"bdf\" (stiff systems)");
                 continue;
@@ -754,7 +754,7 @@ static int check_param(const Ctx *c, const char *who, const ParamSpec *ps,
         }
         const char *near = diag_nearest(s, cand, n);
         err(c, t->loc, "%s: parameter '%s': '%s' is not one of %s%s%s%s", who, pn, s, ch,
-            near ? " (did you mean '" : "", near ? near : "", near ? "'?)" : "");
+            DIAG_DYM(near));
         return 0;
     }
     case PK_STRLIST:
@@ -916,7 +916,7 @@ static void read_subsystem(const Ctx *c, DgBlock *b, json_t *v, const DgTok *t, 
         if (!found) {
             const char *near = diag_nearest(key, names, s->n_mask);
             err(c, t->mem[i].key_loc, "%s: unknown mask parameter '%s'%s%s%s", who, key,
-                near ? " (did you mean '" : "", near ? near : "", near ? "'?)" : "");
+                DIAG_DYM(near));
             if (!near) {
                 Buf lb = { 0 };
                 for (int k = 0; k < s->n_mask; k++) {
@@ -996,7 +996,7 @@ static void read_block(const Ctx *c, int k, json_t *v, const DgTok *t, DgBlock *
     if (!bt) {
         const char *near = reg_suggest(ty);
         err(c, tt->loc, "%s: unknown block type '%s'%s%s%s", who, ty,
-            near ? " (did you mean '" : "", near ? near : "", near ? "'?)" : "");
+            DIAG_DYM(near));
         hint(c, "`flange blocks` lists the block types");
         return;
     }
@@ -1015,7 +1015,7 @@ static void read_block(const Ctx *c, int k, json_t *v, const DgTok *t, DgBlock *
             }
             const char *near = diag_nearest(key, names, bt->n_params);
             err(c, t->mem[i].key_loc, "%s: unknown parameter '%s'%s%s%s", who, key,
-                near ? " (did you mean '" : "", near ? near : "", near ? "'?)" : "");
+                DIAG_DYM(near));
             if (bt->n_params)
                 hint(c, "parameters of %s: %s", bt->name, buf_str(&lb));
             else
@@ -1079,10 +1079,10 @@ static int check_ref(const Ctx *c, DgLoc at, const char *where, const char *ref)
     const char *near = diag_nearest(blk, names, g->n_blocks);
     if (dot)
         err(c, at, "%s: unknown block '%s' in '%s'%s%s%s", where, blk, ref,
-            near ? " (did you mean '" : "", near ? near : "", near ? "'?)" : "");
+            DIAG_DYM(near));
     else
         err(c, at, "%s: unknown block '%s'%s%s%s", where, blk,
-            near ? " (did you mean '" : "", near ? near : "", near ? "'?)" : "");
+            DIAG_DYM(near));
     free(blk);
     free(names);
     return 0;

@@ -22,6 +22,10 @@ void diag_warn(DiagList *d, const char *file, int line, int col,
 /* A "  hint: ..." line after the last message. */
 void diag_hint(DiagList *d, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
+/* printf arguments for a "%s%s%s" in a message: " (did you mean 'X'?)" when
+ * near is a name, nothing when it is NULL. */
+#define DIAG_DYM(near) (near) ? " (did you mean '" : "", (near) ? (near) : "", (near) ? "'?)" : ""
+
 /* The closest of n candidate names to `name` (edit distance), or NULL when
  * none is close enough to be a likely typo. */
 const char *diag_nearest(const char *name, const char *const *cand, int n);

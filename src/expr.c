@@ -612,19 +612,24 @@ static int enter(Parser *P)
     return 0;
 }
 
-/* The operand of ^ and .^ may carry unary signs: 2^-1, a.^-b. */
-static Node *parse_pow_operand(Parser *P)
+/* Unary signs (+ - ~) before an operand that `next` parses. */
+typedef Node *(*ParseFn)(Parser *P);
+
+static Node *parse_signs(Parser *P, ParseFn next)
 {
     const Tok *t = CUR(P);
     if (t->k != T_PLUS && t->k != T_MINUS && t->k != T_NOT)
-        return parse_primary(P);
+        return next(P);
     if (enter(P))
         return NULL;
     P->pos++;
-    Node *x = parse_pow_operand(P);
+    Node *x = parse_signs(P, next);
     P->depth--;
     return x ? node_op(P, N_UNARY, t, x, NULL) : NULL;
 }
+
+/* The operand of ^ and .^ may carry unary signs: 2^-1, a.^-b. */
+static Node *parse_pow_operand(Parser *P) { return parse_signs(P, parse_primary); }
 
 /* Power and transpose: one left-to-right level above unary minus, so
  * -2^2 is -4 and 2^3' is (2^3)'. */
@@ -654,18 +659,7 @@ static Node *parse_postfix(Parser *P)
     return x;
 }
 
-static Node *parse_unary(Parser *P)
-{
-    const Tok *t = CUR(P);
-    if (t->k != T_PLUS && t->k != T_MINUS && t->k != T_NOT)
-        return parse_postfix(P);
-    if (enter(P))
-        return NULL;
-    P->pos++;
-    Node *x = parse_unary(P);
-    P->depth--;
-    return x ? node_op(P, N_UNARY, t, x, NULL) : NULL;
-}
+static Node *parse_unary(Parser *P) { return parse_signs(P, parse_postfix); }
 
 /* Binary levels, loosest first; level 5 is the range, 8 the unary level. */
 static int level_has(int level, int k)

@@ -320,8 +320,7 @@ static int cmd_blocks(int argc, char **argv)
     const BlockType *t = reg_find(argv[0]);
     if (!t) {
         const char *near = reg_suggest(argv[0]);
-        fprintf(stderr, "flange: no block type '%s'%s%s%s\n", argv[0], near ? " (did you mean '" : "",
-                near ? near : "", near ? "'?)" : "");
+        fprintf(stderr, "flange: no block type '%s'%s%s%s\n", argv[0], DIAG_DYM(near));
         fprintf(stderr, "  hint: `flange blocks` lists them all\n");
         return 1;
     }
@@ -388,7 +387,6 @@ int main(int argc, char **argv)
         return cmd_holds(argc - 2, argv + 2);
     static const char *const cmds[] = { "run", "check", "set", "blocks", "measure", "holds", "help" };
     const char *near = diag_nearest(cmd, cmds, (int)(sizeof cmds / sizeof *cmds));
-    fprintf(stderr, "flange: unknown command '%s'%s%s%s\n\n%s", cmd, near ? " (did you mean '" : "",
-            near ? near : "", near ? "'?)" : "", usage_main);
+    fprintf(stderr, "flange: unknown command '%s'%s%s%s\n\n%s", cmd, DIAG_DYM(near), usage_main);
     return 2;
 }

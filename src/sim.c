@@ -44,7 +44,8 @@ typedef struct Run {
     double      t_last_event;
     int         same_instant;
     int         ncols;      /* all scopes' columns                              */
-    double     *rowbuf;     /* 4 rows of ncols: before, after, midpoint, sample */
+    double     *rowbuf;     /* 5 rows of ncols: before, after, midpoint, sample,
+                               and the one record() gathers into          */
     double     *scale;      /* per column: largest magnitude recorded so far     */
     double      tol_rel, tol_abs;   /* of the recorded polyline              */
     unsigned char *cone;    /* per block: a scope depends on it                 */
@@ -130,26 +131,38 @@ static int roots(double t, N_Vector y, double *g, void *user)
 
 /*---- recording ----*/
 
-static int record(Model *m)
+/* The current values of every scope's inputs, scope after scope. */
+static void gather(Model *m, double *row)
 {
-    for (int s = 0; s < m->n_scope; s++) {
-        ScopeRec *r = &m->scope[s];
+    for (int s = 0, c = 0; s < m->n_scope; s++) {
         BlockCtx *b = &m->blk[m->scope_blk[s]];
-        double row[512], *buf = r->n_cols <= 512 ? row : malloc((size_t)r->n_cols * sizeof *buf);
-        for (int k = 0, c = 0; k < b->n_in; k++) {
+        for (int k = 0; k < b->n_in; k++) {
             const double *u = blk_in(b, k);
             for (int j = 0; j < b->in[k].width; j++)
-                buf[c++] = u[j];
-        }
-        int rc = trace_append(r, m->t, buf);
-        if (buf != row)
-            free(buf);
-        if (rc != 0) {
-            diag_err(m->diag, m->file, 0, 0, "out of memory recording scope '%s'", r->path);
-            return -1;
+                row[c++] = u[j];
         }
     }
+}
+
+/* Append a gathered row at time t to every scope's trace. */
+static int append_row(Model *m, double t, const double *row)
+{
+    for (int s = 0, c = 0; s < m->n_scope; s++) {
+        if (trace_append(&m->scope[s], t, row + c) != 0) {
+            diag_err(m->diag, m->file, 0, 0, "out of memory recording scope '%s'", m->scope[s].path);
+            return -1;
+        }
+        c += m->scope[s].n_cols;
+    }
     return 0;
+}
+
+/* One sample of every scope at the current time; row has room for all
+ * their columns. */
+static int record(Model *m, double *row)
+{
+    gather(m, row);
+    return append_row(m, m->t, row);
 }
 
 /*---- events ----*/
@@ -356,18 +369,6 @@ static const char *flag_text(int bdf, int flag)
  * stretches cost no samples. */
 enum { MAX_REFINE = 128 };   /* samples recorded inside one step, at most */
 
-static void gather(Model *m, double *row)
-{
-    for (int s = 0, c = 0; s < m->n_scope; s++) {
-        BlockCtx *b = &m->blk[m->scope_blk[s]];
-        for (int k = 0; k < b->n_in; k++) {
-            const double *u = blk_in(b, k);
-            for (int j = 0; j < b->in[k].width; j++)
-                row[c++] = u[j];
-        }
-    }
-}
-
 /* The blocks a scope's inputs depend on: back along signals from the
  * scopes, and from a physical block to the drivers of its network's inputs.
  * Only they are evaluated for recorded samples between steps. */
@@ -467,11 +468,8 @@ static int refine(Run *r, double t0, const double *y0, double t1, const double *
             row_at(r, tj, r->xj, yj);
         }
         m->t = tj;
-        for (int s = 0, c = 0; s < m->n_scope; s++) {
-            if (trace_append(&m->scope[s], tj, row + c) != 0)
-                return -1;
-            c += m->scope[s].n_cols;
-        }
+        if (append_row(m, tj, row) != 0)
+            return -1;
     }
     return 0;
 }
@@ -535,7 +533,7 @@ int sim_run(Model *m, const SimOpts *o)
     r.roots = calloc((size_t)r.nzc + 1, sizeof *r.roots);
     for (int s = 0; s < m->n_scope; s++)
         r.ncols += m->scope[s].n_cols;
-    r.rowbuf = calloc(4 * (size_t)(r.ncols + 1), sizeof *r.rowbuf);
+    r.rowbuf = calloc(5 * (size_t)(r.ncols + 1), sizeof *r.rowbuf);
     r.scale = calloc((size_t)r.ncols + 1, sizeof *r.scale);
     r.tol_rel = 0.2 * m->sim.reltol;     /* a fifth of the integration's own */
     r.tol_abs = 1e-12;
@@ -571,7 +569,7 @@ int sim_run(Model *m, const SimOpts *o)
     if (rc == 0)
         net_warn_start(m);
     if (rc == 0)
-        rc = record(m);
+        rc = record(m, r.rowbuf + 4 * (size_t)r.ncols);
     r.last_rec = t0;
     if (rc == 0)
         rc = integ_create(&r, t0);
@@ -603,7 +601,7 @@ int sim_run(Model *m, const SimOpts *o)
         memcpy(r.f0, r.f1, (size_t)r.n * sizeof *r.f0);
         if (rc == 0) {
             eval_outputs(m);   /* the samples in between left other values behind */
-            rc = record(m);
+            rc = record(m, r.rowbuf + 4 * (size_t)r.ncols);
         }
         r.last_rec = tret;
         int root = r.bdf ? f == CV_ROOT_RETURN : f == ARK_ROOT_RETURN;
@@ -630,7 +628,7 @@ int sim_run(Model *m, const SimOpts *o)
                 m->t = tnext;    /* exactly the hit time */
             rc = process_instant(m);
             if (rc == 0)
-                rc = record(m);
+                rc = record(m, r.rowbuf + 4 * (size_t)r.ncols);
             if (rc == 0 && integ_reinit(&r) != 0) {
                 diag_err(m->diag, m->file, 0, 0, "cannot restart the integrator at t = %.9g s", m->t);
                 rc = -1;
