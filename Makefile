@@ -19,7 +19,9 @@ ENGINE_O = $(B)/src/diag.o $(B)/src/expr.o $(B)/src/expr_fn.o $(B)/src/dgm_read.
            $(B)/src/output.o
 BLOCKS_O = $(B)/blocks/registry.o $(B)/blocks/signal.o $(B)/blocks/discrete.o \
            $(B)/blocks/sources.o $(B)/blocks/rotational.o $(B)/blocks/translational.o \
-           $(B)/blocks/electrical.o $(B)/blocks/sensors.o
+           $(B)/blocks/electrical.o $(B)/blocks/sensors.o \
+           $(B)/blocks/control.o $(B)/blocks/nonlinear.o $(B)/blocks/routing.o \
+           $(B)/blocks/power.o $(B)/blocks/machines.o
 RENDER_O = $(B)/render/glctx_osmesa.o $(B)/render/plot_gl.o $(B)/render/text.o \
            $(B)/render/png.o
 CLI_O    = $(B)/src/main.o

@@ -22,6 +22,11 @@ extern const BlockType *const rotational_blocks[];    /* blocks/rotational.c */
 extern const BlockType *const translational_blocks[]; /* blocks/translational.c */
 extern const BlockType *const electrical_blocks[];    /* blocks/electrical.c */
 extern const BlockType *const sensors_blocks[];       /* blocks/sensors.c   */
+extern const BlockType *const control_blocks[];       /* blocks/control.c   */
+extern const BlockType *const nonlinear_blocks[];     /* blocks/nonlinear.c */
+extern const BlockType *const routing_blocks[];       /* blocks/routing.c   */
+extern const BlockType *const power_blocks[];         /* blocks/power.c     */
+extern const BlockType *const machines_blocks[];      /* blocks/machines.c  */
 extern const BlockType *const system_blocks[];        /* registry.c: Subsystem, Inport, Outport, Port */
 
 #endif

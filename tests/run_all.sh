@@ -15,16 +15,19 @@ for t in "$@"; do
     fi
     printf '  %-40s %s\n' "$(basename "$t")" "$p passed, $f failed"
 done
-if [ -x tests/cli.sh ] || [ -f tests/cli.sh ]; then
-    out=$(bash tests/cli.sh 2>&1); rc=$?
-    line=$(printf '%s\n' "$out" | grep -E '^cli: [0-9]+ passed, [0-9]+ failed' | tail -n 1)
+# command-line scripts: tests/cli.sh and tests/cli_*.sh, each ending in "NAME: N passed, N failed"
+for c in tests/cli.sh tests/cli_*.sh; do
+    [ -f "$c" ] || continue
+    name=$(basename "$c" .sh)
+    out=$(bash "$c" 2>&1); rc=$?
+    line=$(printf '%s\n' "$out" | grep -E '^[a-z_]+: [0-9]+ passed, [0-9]+ failed' | tail -n 1)
     p=$(printf '%s' "$line" | sed -E 's/.* ([0-9]+) passed.*/\1/'); f=$(printf '%s' "$line" | sed -E 's/.* ([0-9]+) failed.*/\1/')
     [ -n "$p" ] || { p=0; f=1; }
     [ $rc -ne 0 ] && [ "$f" = 0 ] && f=1
     pass=$((pass + p)); fail=$((fail + f))
-    [ "$f" != 0 ] && { broken="$broken cli"; printf '%s\n' "$out" | grep -E 'FAIL' | head -n 40; }
-    printf '  %-40s %s\n' "cli.sh" "$p passed, $f failed"
-fi
+    [ "$f" != 0 ] && { broken="$broken $name"; printf '%s\n' "$out" | grep -E 'FAIL' | head -n 40; }
+    printf '  %-40s %s\n' "$name.sh" "$p passed, $f failed"
+done
 [ -n "$broken" ] && echo "failing:$broken"
 echo "$pass passed, $fail failed"
 [ "$fail" = 0 ]
