@@ -208,6 +208,14 @@ void nb_pi(NetBuild *nb, int p, int ind, double coef);    /* += coef * i(ind)  *
 void nb_pl(NetBuild *nb, int p, int con, double coef);    /* += coef * lambda(con) */
 void nb_ps(NetBuild *nb, int p, int src, double coef);    /* += coef * through of src */
 void nb_pk(NetBuild *nb, int p, double k0);               /* += k0 */
+/* Probe p (node terms and a constant only) is a blocking condition in this
+ * mode: the element blocks while it is <= 0 (a diode's forward voltage
+ * minus Vf while off).  Where a part of the network floats behind blocking
+ * elements (an isolated star point, a bridge whose switches all block), the
+ * network decides its potential from these conditions; and it reads +inf
+ * when the network needs the element to conduct at an event (an inductor
+ * current that would be interrupted, a source driving a floating part). */
+void nb_margin(NetBuild *nb, int p);
 
 /* In .ports: physical port k is tied to the reference inside the block
  * ("second flange connected to the reference frame"); connecting it is an
@@ -217,5 +225,7 @@ int  blk_phys_connected(const BlockCtx *c, int k);
 
 double blk_probe(const BlockCtx *c, int p);       /* value now               */
 double blk_probe_rate(const BlockCtx *c, int p);  /* d/dt (input rates as known, else 0) */
+double blk_probe_scale(const BlockCtx *c, int p); /* sum |coef e| of its node terms: the size
+                                                     its tolerance is relative to */
 
 #endif

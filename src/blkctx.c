@@ -216,14 +216,15 @@ void blk_phys_off(BlockCtx *c, int k) { c->phys_off[k] = 1; }
  * 2 left floating (allowed by BT_MAY_FLOAT). */
 int blk_phys_connected(const BlockCtx *c, int k) { return c->phys_off[k] == 0; }
 
-double blk_probe(const BlockCtx *c, int p) { return c->net->probe[c->probe0 + p]; }
+double blk_probe(const BlockCtx *c, int p) { return net_probe(c->net, c->probe0 + p); }
+double blk_probe_rate(const BlockCtx *c, int p) { return net_probe_rate(c->net, c->probe0 + p); }
+double blk_probe_scale(const BlockCtx *c, int p) { return net_probe_scale(c->net, c->probe0 + p); }
 
 /*---- engine side ----*/
 
 void blk_eval_outputs(Model *m, BlockCtx *b)
 {
-    if (b->net && b->n_probes)
-        net_eval_probes(b->net, b, m->x);
+    (void)m;   /* probes are evaluated when read (net_probe) */
     if (b->type->output)
         b->type->output(b);
 }

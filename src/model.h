@@ -92,8 +92,9 @@ struct Model {
     int        failed;           /* a runtime error was reported             */
     int        need_rates;       /* a network topology uses input rates: the
                                     engine calls .rate callbacks after outputs */
+    unsigned long gen;           /* evaluation count: probes are cached per value */
     /* run statistics */
-    long       n_steps, n_events, n_topologies;
+    long       n_steps, n_events, n_topologies, n_topo_hits, n_topo_evicted;
 };
 
 /*---- compile.c: Diagram -> Model ----*/
@@ -121,6 +122,6 @@ typedef struct SimOpts {
 int sim_run(Model *m, const SimOpts *o);   /* 0 or -1 after reporting */
 
 /*---- blkctx.c (engine side) ----*/
-void blk_eval_outputs(Model *m, BlockCtx *b);   /* probes gathered, then output */
+void blk_eval_outputs(Model *m, BlockCtx *b);   /* the block's output callback */
 
 #endif

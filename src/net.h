@@ -20,7 +20,8 @@ struct Net {
     BlockCtx **in_blk;  int *in_port;     /* for k >= 1: which block input   */
     int        nx_max, x_off, nx;         /* state slot in the model's x     */
     int        n_probe;                   /* total probes of its blocks      */
-    double    *probe;                     /* current probe values            */
+    double    *probe;                     /* probe values (cached per evaluation) */
+    int        zc_off;                    /* its NET_NZC zero crossings in the model's g */
     void      *impl;                      /* net.c's own data (cache, maps)  */
 };
 
@@ -44,17 +45,43 @@ void net_warn_start(Model *m);
  * current topology)?  Used to sort blocks. */
 int  net_probe_depends(const Net *n, int p, int k);
 
-/* Evaluate block b's probes from the state x and the block inputs feeding the
- * network (read through in_blk/in_port at call time). */
-void net_eval_probes(Net *n, BlockCtx *b, const double *x);
+/* Probe p (of all the network's) from the model's state and the block
+ * inputs feeding the network as they are now; evaluated once per
+ * evaluation of the model (Model.gen) and cached.  net_probe_rate is its
+ * time derivative (input rates as known, else 0). */
+double net_probe(Net *n, int p);
+double net_probe_rate(Net *n, int p);
+/* The size of probe p's node terms, sum |coef e|: the scale its tolerance
+ * is relative to. */
+double net_probe_scale(Net *n, int p);
 /* dx for the network's slot. */
 void net_derivs(Net *n, const double *x, double *dx);
 
-/* After modes of its elements changed at an event: new topology (cached),
- * state projected through the full (e, i) of the old one.  Returns 1 if the
- * topology changed, 0 if not, -1 on error (reported to m->diag, naming the
- * blocks and the time). */
+/* Zero crossings of the network itself (NET_NZC per network, at
+ * n->zc_off in the model's g): a source starting to drive a floating part. */
+enum { NET_NZC = 2 };
+void net_zc(Net *n, double *g);
+
+/* An event instant.  net_event_begin keeps the inductive through values
+ * from before it; after the elements' event callbacks changed modes,
+ * net_retopo builds or fetches the new topology (cached) and projects the
+ * state onto it through the full (e, i): the capacitive part from the
+ * current topology (momentum and charge are conserved, impacts are
+ * inelastic), the inductive part from before the instant.  If the state
+ * does not fit the topology — an inductor current it would interrupt, or a
+ * source driving a floating part — the blocking elements that take it up
+ * are forced (their blocking conditions read +inf) and 1 is returned, as
+ * for a changed topology, so that another pass switches them; when nothing
+ * can take it up, an error names the elements.  Returns 1 if the topology
+ * or the forced set changed, 0 if not, -1 on error (reported to m->diag,
+ * naming the blocks and the time).  net_event_end clears the instant. */
+void net_event_begin(Net *n);
 int  net_retopo(Net *n, double *x);
+void net_event_end(Net *n);
+
+/* The topology cache, for the run's statistics. */
+typedef struct NetStats { long built, hits, evicted, cached; size_t bytes; } NetStats;
+void net_stats(const Model *m, NetStats *s);
 
 void net_free(Net *n);
 

@@ -14,6 +14,9 @@
 
 #include <stddef.h>
 
+/* Domains, for the words of messages only (the algebra is the same). */
+enum { NETLA_DOM_GENERIC, NETLA_DOM_ELEC, NETLA_DOM_ROT, NETLA_DOM_TRANS };
+
 typedef struct NetSys {
     int ne;            /* node unknowns (the reference node is not one)      */
     int nl;            /* inductive branches (springs, inductors)            */
@@ -40,6 +43,9 @@ typedef struct NetSys {
     const char *const *ind_name;   /* nl                                     */
     const char *const *con_name;   /* nc                                     */
     const char *const *in_name;    /* nu: block owning the input             */
+    /* domains (NETLA_DOM_*) of the same items, for the words of messages;
+     * NULL: generic words */
+    const unsigned char *node_dom, *cap_dom, *ind_dom, *con_dom, *in_dom;
 } NetSys;
 
 /* The reduced system of one topology:
@@ -72,6 +78,23 @@ typedef struct NetRed {
      * stuck friction, or a plain constraint in series with a friction that
      * shares).  0: in no group.  Test "undetermined" as lam_free[k] > 0. */
     int    *lam_free;
+    /* Floating parts: directions of the node values along which no branch
+     * changes and every constraint holds (an isolated star point, a bridge's
+     * AC side while every switch blocks).  Nothing determines their
+     * potential: e above has no component along them (phi = 0), and the
+     * network glue decides phi where switching conditions depend on it.
+     *   F   ne x nf  orthonormal directions
+     *   Hf  nf x nu  source injection into them: H u != 0 means a source
+     *                drives a part with no path (only a switching element
+     *                at its edge can take it up)
+     * Spike: when a topology change leaves inductive through values that the
+     * new topology cannot carry (an inductor current interrupted), their
+     * change di = i_new - i_old comes with a voltage impulse (a speed
+     * impulse) at the undamped massless nodes, e_imp = Dsp di (ne x nl):
+     * switching elements at those nodes that it forward-biases take the
+     * current up. */
+    int     nf;
+    double *F, *Hf, *Dsp;
 } NetRed;
 
 /* Reduce one topology.  Returns 0, or -1 with a message in err that names the
@@ -79,5 +102,13 @@ typedef struct NetRed {
  * fixing a spring, a floating node, ...).  r is zeroed on failure. */
 int  netla_reduce(const NetSys *s, NetRed *r, char *err, size_t errlen);
 void netla_free(NetRed *r);
+
+/* The error for floating parts that are not allowed (the network glue
+ * decides which): directions dir[0..nf) of r flagged (NULL: all).  With
+ * drives != 0, names the sources that drive them ("an open source"),
+ * otherwise the nodes that float; reader, if not NULL, names who reads the
+ * undetermined value. */
+void netla_floating_msg(const NetSys *s, const NetRed *r, const int *dir, int drives,
+                        const char *reader, char *err, size_t errlen);
 
 #endif

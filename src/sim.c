@@ -62,6 +62,7 @@ typedef struct Run {
  * whether a condition is moving towards its threshold. */
 static void eval_outputs_at(Model *m, int rates)
 {
+    m->gen++;      /* a new evaluation: probes are read afresh */
     for (int k = 0; k < m->n_sched; k++) {
         BlockCtx *b = &m->blk[m->sched[k]];
         blk_eval_outputs(m, b);
@@ -115,6 +116,8 @@ static void eval_zc(Model *m, double *g)
         if (b->nzc && b->type->zc)
             b->type->zc(b, g + b->zc_off);
     }
+    for (int n = 0; n < m->n_net; n++)
+        net_zc(m->net[n], g + m->net[n]->zc_off);
 }
 
 static int roots(double t, N_Vector y, double *g, void *user)
@@ -183,6 +186,8 @@ static int event_loop(Model *m)
 {
     unsigned char *flag = calloc((size_t)m->n_blk + 1, 1);
     int rc = 0, pass;
+    for (int n = 0; n < m->n_net; n++)
+        net_event_begin(m->net[n]);
     for (pass = 0; pass < MAX_PASSES; pass++) {
         m->event_pass = pass;
         eval_outputs_at(m, 1);
@@ -227,6 +232,8 @@ static int event_loop(Model *m)
         rc = -1;
     }
     m->event_pass = 0;
+    for (int n = 0; n < m->n_net; n++)
+        net_event_end(m->net[n]);
     if (rc == 0)
         eval_outputs_at(m, 1);
     free(flag);
@@ -408,6 +415,7 @@ static void row_at(Run *r, double t, double *x, double *row)
     double *xs = m->x;
     m->x = x;
     m->t = t;
+    m->gen++;
     for (int k = 0; k < m->n_sched; k++) {
         BlockCtx *b = &m->blk[m->sched[k]];
         if (r->cone[m->sched[k]]) {

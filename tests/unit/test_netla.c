@@ -848,25 +848,45 @@ static void test_errors(void)
     Net n;
     char err[512];
 
-    /* floating: two nodes joined by a gear, nothing else */
+    /* floating: two nodes joined by a gear, nothing else.  The reduction
+     * allows it (one free direction, phi = 0) and describes it on request. */
     net_init(&n, 3, 2);
     n.node_name[1] = "Gear.F, Spare.A";
     n.node_name[2] = "Gear.B";
     cap(&n, 0, -1, 1, "J");
     src(&n, 0, 1, 1, "Torque");
     con(&n, 1, 1, 2, -4, -1, "Gear");
-    reduce_err(&n, err, sizeof err);
-    CHECK_HAS(err, "nodes 'Gear.F, Spare.A' and 'Gear.B' are floating");
-    CHECK(strstr(err, "'n0'") == NULL);
+    {
+        NetRed r;
+        CHECK(netla_reduce(sys(&n), &r, err, sizeof err) == 0);
+        CHECK(r.nf == 1 && r.nx == 1);
+        /* the constraint e1 - 4 e2 = 0 holds along the free direction */
+        CHECK_REL(r.F[1] / r.F[2], 4, REL);
+        CHECK(r.F[0] == 0);
+        CHECK(r.Hf[0] == 0 && r.Hf[1] == 0);      /* nothing drives it */
+        CHECK(r.Pe[1] == 0 && r.Pe[2] == 0);      /* phi = 0: it reads 0 */
+        netla_floating_msg(&n.sys, &r, NULL, 0, "'Meter'", err, sizeof err);
+        CHECK_HAS(err, "nodes 'Gear.F, Spare.A' and 'Gear.B' are floating and 'Meter' reads their across value");
+        CHECK(strstr(err, "'n0'") == NULL);
+        netla_free(&r);
+    }
 
     /* open source: a torque into a node with nothing else */
     net_init(&n, 2, 2);
     n.node_name[1] = "Torque.F";
     cap(&n, 0, -1, 1, "J");
     src(&n, 1, 1, 1, "Torque");
-    reduce_err(&n, err, sizeof err);
-    CHECK_HAS(err, "source 'Torque' drives node 'Torque.F'");
-    CHECK_HAS(err, "open source");
+    {
+        NetRed r;
+        CHECK(netla_reduce(sys(&n), &r, err, sizeof err) == 0);
+        CHECK(r.nf == 1);
+        CHECK_REL(fabs(r.Hf[1]), 1, REL);         /* the torque drives the free direction */
+        CHECK(r.Hf[0] == 0);
+        netla_floating_msg(&n.sys, &r, NULL, 1, NULL, err, sizeof err);
+        CHECK_HAS(err, "source 'Torque' drives node 'Torque.F'");
+        CHECK_HAS(err, "open source");
+        netla_free(&r);
+    }
 
     /* torque source in series with a spring */
     net_init(&n, 2, 2);
