@@ -225,7 +225,8 @@ int  blk_phys_connected(const BlockCtx *c, int k);
 
 double blk_probe(const BlockCtx *c, int p);       /* value now               */
 double blk_probe_rate(const BlockCtx *c, int p);  /* d/dt (input rates as known, else 0) */
-double blk_probe_scale(const BlockCtx *c, int p); /* sum |coef e| of its node terms: the size
-                                                     its tolerance is relative to */
+double blk_probe_scale(const BlockCtx *c, int p); /* size of the terms it sums: its round-off
+                                                     is relative to it */
+double blk_probe_rate_scale(const BlockCtx *c, int p);   /* the same of its rate */
 
 #endif

@@ -289,38 +289,43 @@ static const BlockType ideal_switch = {
 /*---- Diode ----*/
 
 /* Ideal by default: on = a joint (or, with Ron > 0, a resistor) behind a
- * forward voltage Vf; off = open.  Mode 0 off, 1 on.  The switching
- * condition is continuous within a topology: off, the margin v - Vf (turn
- * on when it rises through 0); on, the current p->n (turn off when it
- * falls through 0).  Probes, the same in both modes: */
-enum { D_MARGIN, D_CURRENT, D_EP, D_EN };
-enum { DP_VF, DP_RON };
+ * forward voltage Vf; off = open, or with Goff > 0 a conductance.  Mode 0
+ * off, 1 on.  The switching condition is continuous within a topology:
+ * off, the margin v - Vf (turn on when it rises through 0; a blocking
+ * condition of the network, which decides floating parts by it); on, the
+ * conducting current (turn off when it falls through 0).  With Goff the
+ * characteristic is continuous at the knee (Modelica's ideal diode): off
+ * i = Goff v, on i = (v - Vf)/Ron + Goff Vf.  Probes, the same in every mode: */
+enum { D_MARGIN, D_CURRENT };
+enum { DP_VF, DP_RON, DP_GOFF };
 
 static const ParamSpec diode_params[] = {
     { "Vf", PK_EXPR, "0", PS_SCALAR, 0.0, NAN, "V", "forward voltage", NULL },
     { "Ron", PK_EXPR, "0", PS_SCALAR, 0.0, NAN, "Ohm", "on-resistance (0: ideal)", NULL },
+    { "Goff", PK_EXPR, "0", PS_SCALAR, 0.0, NAN, "S", "off-state conductance (0: ideal, blocks fully)", NULL },
 };
 
 static int diode_ports(BlockCtx *c)
 {
-    return need_finite(c, DP_VF) || need_finite(c, DP_RON) ? -1 : 0;
+    return need_finite(c, DP_VF) || need_finite(c, DP_RON) || need_finite(c, DP_GOFF) ? -1 : 0;
 }
 
 static int diode_stamp(BlockCtx *c, NetBuild *nb)
 {
-    double vf = blk_p(c, DP_VF), ron = blk_p(c, DP_RON);
-    int pm = nb_probe(nb), pi = nb_probe(nb), pp = nb_probe(nb), pn = nb_probe(nb);
+    double vf = blk_p(c, DP_VF), ron = blk_p(c, DP_RON), goff = blk_p(c, DP_GOFF);
+    int pm = nb_probe(nb), pi = nb_probe(nb);
     nb_pe(nb, pm, P, 1.0);
     nb_pe(nb, pm, N, -1.0);
     nb_pk(nb, pm, -vf);
-    nb_pe(nb, pp, P, 1.0);
-    nb_pe(nb, pn, N, 1.0);
     if (!blk_mode(c)[0]) {
+        nb_margin(nb, pm);
+        if (goff > 0.0)
+            nb_cond(nb, P, N, goff);
         nb_pk(nb, pi, 0.0);
     } else if (ron > 0.0) {                 /* i = (vp - vn - Vf)/Ron */
         nb_cond(nb, P, N, 1.0 / ron);
         if (vf != 0.0)
-            nb_src(nb, P, N, -1, 0.0, -vf / ron);
+            nb_src(nb, P, N, -1, 0.0, goff * vf - vf / ron);
         nb_pe(nb, pi, P, 1.0 / ron);
         nb_pe(nb, pi, N, -1.0 / ron);
         nb_pk(nb, pi, -vf / ron);
@@ -331,17 +336,22 @@ static int diode_stamp(BlockCtx *c, NetBuild *nb)
 }
 
 /* Tolerances of the switching conditions: a voltage within tol_v of the
- * threshold, or a current within tol_i of zero, sits on it.  The voltage's
- * is round-off relative to the node voltages; the absolute parts are far
- * below anything a circuit resolves (PLECS's turn-on threshold is 1 mV). */
-#define DIODE_V_REL 1e-10
+ * threshold, or a current within tol_i of zero, sits on it.  Both are
+ * round-off relative to the terms the network sums for them (node voltages,
+ * branch currents); the absolute parts are far below anything a circuit
+ * resolves (PLECS's turn-on threshold is 1 mV). */
+#define DIODE_REL   1e-10
 #define DIODE_V_ABS 1e-12   /* V */
 #define DIODE_I_ABS 1e-12   /* A */
 
 static double diode_tol_v(const BlockCtx *c)
 {
-    return DIODE_V_REL * (fabs(blk_probe(c, D_EP)) + fabs(blk_probe(c, D_EN)) + blk_p(c, DP_VF)) +
-           DIODE_V_ABS;
+    return DIODE_REL * (blk_probe_scale(c, D_MARGIN) + blk_p(c, DP_VF)) + DIODE_V_ABS;
+}
+
+static double diode_tol_i(const BlockCtx *c)
+{
+    return DIODE_REL * blk_probe_scale(c, D_CURRENT) + DIODE_I_ABS;
 }
 
 /* Offset by twice the tolerance: at a located crossing the condition is
@@ -350,7 +360,7 @@ static double diode_tol_v(const BlockCtx *c)
 static void diode_zc(BlockCtx *c, double *g)
 {
     if (blk_mode(c)[0])
-        g[0] = blk_probe(c, D_CURRENT) + 2 * DIODE_I_ABS;
+        g[0] = blk_probe(c, D_CURRENT) + 2 * diode_tol_i(c);
     else
         g[0] = blk_probe(c, D_MARGIN) - 2 * diode_tol_v(c);
 }
@@ -367,14 +377,14 @@ static int diode_event(BlockCtx *c)
     int on = blk_mode(c)[0], first = blk_event_pass(c) == 0, flip;
     double tau = 1e-12 * (1.0 + fabs(blk_t(c)));
     if (!on) {
-        double v = blk_probe(c, D_MARGIN), vr = blk_probe_rate(c, D_MARGIN);
-        double rp = blk_probe_rate(c, D_EP), rn = blk_probe_rate(c, D_EN);
+        double v = blk_probe(c, D_MARGIN);
+        double vr = isinf(v) ? 0 : blk_probe_rate(c, D_MARGIN);
         double tv = diode_tol_v(c) + fabs(vr) * tau;
-        flip = v > tv || (first && v >= -tv && vr > DIODE_V_REL * (fabs(rp) + fabs(rn)) + DIODE_V_ABS);
+        flip = v > tv || (first && v >= -tv && vr > DIODE_REL * blk_probe_rate_scale(c, D_MARGIN) + DIODE_V_ABS);
     } else {
         double i = blk_probe(c, D_CURRENT), ir = blk_probe_rate(c, D_CURRENT);
-        double ti = DIODE_I_ABS + fabs(ir) * tau;
-        flip = i < -ti || (first && i <= ti && ir < -DIODE_I_ABS);
+        double ti = diode_tol_i(c) + fabs(ir) * tau;
+        flip = i < -ti || (first && i <= ti && ir < -(DIODE_REL * blk_probe_rate_scale(c, D_CURRENT) + DIODE_I_ABS));
     }
     if (!flip)
         return 0;

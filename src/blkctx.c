@@ -218,7 +218,8 @@ int blk_phys_connected(const BlockCtx *c, int k) { return c->phys_off[k] == 0; }
 
 double blk_probe(const BlockCtx *c, int p) { return net_probe(c->net, c->probe0 + p); }
 double blk_probe_rate(const BlockCtx *c, int p) { return net_probe_rate(c->net, c->probe0 + p); }
-double blk_probe_scale(const BlockCtx *c, int p) { return net_probe_scale(c->net, c->probe0 + p); }
+double blk_probe_scale(const BlockCtx *c, int p) { return net_probe_scale(c->net, c->probe0 + p, 0); }
+double blk_probe_rate_scale(const BlockCtx *c, int p) { return net_probe_scale(c->net, c->probe0 + p, 1); }
 
 /*---- engine side ----*/
 

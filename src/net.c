@@ -641,7 +641,7 @@ int net_start(Model *m, DiagList *d)
         const NetBuild *nb = &im->nb;
         initial_e(n, im->e);
         for (int j = 0; j < nb->nind; j++)
-            im->i[j] = nb->ind[j].v0;
+            im->i[j] = im->i0[j] = nb->ind[j].v0;
         double *xs = m->x + n->x_off;
         net_project(n, t, im->e, im->i, xs);
         net_read_inputs(n, im->u, NULL);
@@ -687,6 +687,7 @@ void net_free(Net *n)
         free(im->pgen);
         free(im->forced);
         free(im->node_dom);
+        free(im->phi_bind);
         NetBuild *nb = &im->nb;
         free(nb->cap);
         free(nb->cond);

@@ -51,9 +51,9 @@ int  net_probe_depends(const Net *n, int p, int k);
  * time derivative (input rates as known, else 0). */
 double net_probe(Net *n, int p);
 double net_probe_rate(Net *n, int p);
-/* The size of probe p's node terms, sum |coef e|: the scale its tolerance
- * is relative to. */
-double net_probe_scale(Net *n, int p);
+/* The size of the terms probe p sums (rate: of its rate's terms), which
+ * its round-off is relative to: the scale of its tolerance. */
+double net_probe_scale(Net *n, int p, int rate);
 /* dx for the network's slot. */
 void net_derivs(Net *n, const double *x, double *dx);
 
@@ -76,6 +76,12 @@ void net_zc(Net *n, double *g);
  * or the forced set changed, 0 if not, -1 on error (reported to m->diag,
  * naming the blocks and the time).  net_event_end clears the instant. */
 void net_event_begin(Net *n);
+/* At the start of every pass: does the state fit the current topology?
+ * Forces blocking elements as described; also, where no potential of a
+ * floating part keeps every blocking element at its edge blocked, forces
+ * those at the violated ends on and the others off.  1 if it forced
+ * anything, 0 if not, -1 on error. */
+int  net_event_check(Net *n);
 int  net_retopo(Net *n, double *x);
 void net_event_end(Net *n);
 

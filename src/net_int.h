@@ -47,9 +47,8 @@ typedef struct Topo {
     int      nmarg, *marg;      /* blocking conditions: probe indices */
     double  *me;                /* nmarg x ne: their coefficients on the node values */
     int      nphi;              /* floating directions the blocking conditions span */
+    unsigned char *through;     /* per probe: reads through values (else across) */
     double  *Vphi;              /* nf x nphi: an orthonormal basis of them */
-    int     *et_off, *et_node;  /* each probe's node terms (CSR), for its scale */
-    double  *et_coef;
     int      inject;            /* some source drives a floating direction (Hf != 0) */
     size_t   bytes;             /* memory held, for the cache's bound */
     unsigned long used;         /* last use, for least-recently-used eviction */
@@ -79,6 +78,13 @@ typedef struct Impl {
      * blocking conditions the network forces (they read +inf) */
     int       snap;
     double   *i0;
+    double    iscale;     /* largest inductive through value seen at an instant */
+    double    escale;     /* largest across value seen at an instant */
+    /* phi's centre: t* (< 0: no phi keeps every condition blocked), its
+     * tolerance, and per blocking condition whether it binds there (1) or
+     * lies on the floating part without binding (-1) */
+    double    phi_t, phi_tol;
+    int      *phi_bind, c_bind;
     unsigned char *forced;
     NetBuild  nb;
 } Impl;

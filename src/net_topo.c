@@ -62,9 +62,7 @@ static void topo_free(Topo *t)
     free(t->marg);
     free(t->me);
     free(t->Vphi);
-    free(t->et_off);
-    free(t->et_node);
-    free(t->et_coef);
+    free(t->through);
     free(t);
 }
 
@@ -163,24 +161,14 @@ static void probe_rows(Net *n, Topo *t, const int *colmap)
     t->cu = net_xcalloc((size_t)np * nu, sizeof(double));
     t->cud = net_xcalloc((size_t)np * nu, sizeof(double));
     t->cf = net_xcalloc((size_t)np * nf, sizeof(double));
-    /* each probe's node terms, for the scale of its value */
-    t->et_off = net_xcalloc((size_t)np + 1, sizeof *t->et_off);
-    for (int k = 0; k < nb->npt; k++)
-        t->et_off[nb->pt[k].probe + 1] += nb->pt[k].kind == 'e';
-    for (int p = 0; p < np; p++)
-        t->et_off[p + 1] += t->et_off[p];
-    t->et_node = net_xcalloc((size_t)t->et_off[np] + 1, sizeof *t->et_node);
-    t->et_coef = net_xcalloc((size_t)t->et_off[np] + 1, sizeof *t->et_coef);
-    int *fill = net_xcalloc((size_t)np + 1, sizeof *fill);
-    for (int k = 0; k < nb->npt; k++)
-        if (nb->pt[k].kind == 'e') {
-            int p = nb->pt[k].probe, at = t->et_off[p] + fill[p]++;
-            t->et_node[at] = nb->pt[k].idx;
-            t->et_coef[at] = nb->pt[k].coef;
-        }
-    free(fill);
+    double *esum = net_xcalloc((size_t)np + 1, sizeof *esum);
+    t->through = net_xcalloc((size_t)np + 1, 1);
     for (int k = 0; k < nb->npt; k++) {
         const PTerm *p = &nb->pt[k];
+        if (p->kind == 'e')
+            esum[p->probe] += fabs(p->coef);
+        if (p->kind == 'i' || p->kind == 'l' || p->kind == 's')
+            t->through[p->probe] = 1;
         double *cx = t->cx + (size_t)p->probe * nx, *cu = t->cu + (size_t)p->probe * nu;
         double *cud = t->cud + (size_t)p->probe * nu, *cf = t->cf + (size_t)p->probe * nf;
         int j = p->idx;
@@ -212,6 +200,12 @@ static void probe_rows(Net *n, Topo *t, const int *colmap)
             break;
         }
     }
+    /* F is orthonormal: what cancels in a difference of nodes is round-off */
+    for (int p = 0; p < np; p++)
+        for (int a = 0; a < nf; a++)
+            if (fabs(t->cf[(size_t)p * nf + a]) <= 1e-12 * esum[p])
+                t->cf[(size_t)p * nf + a] = 0;
+    free(esum);
 }
 
 /* The blocking conditions of this topology: their node coefficients (for the
@@ -684,7 +678,7 @@ static double probe_base(Net *n, const Topo *t, int p, int rate)
  * bridge's AC side against its DC side): the midpoint of the interval the
  * conditions leave, or its one end.  More: vertices of the small LP, within
  * a box where it is open. */
-static void phi_solve(int nm, int d, const double *a, const double *b, double *psi)
+static double phi_solve(int nm, int d, const double *a, const double *b, double *psi)
 {
     memset(psi, 0, (size_t)d * sizeof *psi);
     if (d == 1) {
@@ -696,7 +690,7 @@ static void phi_solve(int nm, int d, const double *a, const double *b, double *p
                 lo = fmax(lo, -b[k] / a[k]);
         }
         psi[0] = isfinite(lo) && isfinite(hi) ? 0.5 * (lo + hi) : isfinite(hi) ? hi : isfinite(lo) ? lo : 0;
-        return;
+        return isfinite(lo) && isfinite(hi) ? 0.5 * (hi - lo) : INFINITY;
     }
     /* rows: the conditions, then the box |psi_j| <= B */
     double B = 1;
@@ -755,7 +749,6 @@ static void phi_solve(int nm, int d, const double *a, const double *b, double *p
         for (int j = i + 1; j < nv; j++)
             sel[j] = sel[j - 1] + 1;
     }
-    (void)best_ok;
 done:
     free(Arow);
     free(rhs);
@@ -763,6 +756,7 @@ done:
     free(z);
     free(sel);
     free(piv);
+    return best_ok ? best_t : INFINITY;
 }
 
 /* phi (nf) of this generation, and with rates its derivative: the centre
@@ -778,6 +772,11 @@ static void need_phi(Net *n, int rate)
     double *out = rate ? im->phid : im->phi;
     memset(out, 0, (size_t)nf * sizeof *out);
     *g = im->m->gen;
+    if (!rate) {
+        im->phi_t = INFINITY;
+        im->phi_bind = net_grow(im->phi_bind, &im->c_bind, nm + 1, sizeof *im->phi_bind);
+        memset(im->phi_bind, 0, (size_t)(nm + 1) * sizeof *im->phi_bind);
+    }
     if (d == 0)
         return;
     need_inputs(n);
@@ -792,7 +791,24 @@ static void need_phi(Net *n, int rate)
                 a[(size_t)k * d + j] += cf[i] * t->Vphi[(size_t)i * d + j];
         b[k] = probe_base(n, t, t->marg[k], 0);
     }
-    phi_solve(nm, d, a, b, psi);
+    double tstar = phi_solve(nm, d, a, b, psi);
+    if (!rate) {
+        /* infeasible (t* < 0): which conditions bind, for the event check */
+        im->phi_t = tstar;
+        double bmax = 0;
+        for (int k = 0; k < nm; k++)
+            bmax = fmax(bmax, fabs(b[k]));
+        im->phi_tol = FIT_REL * bmax + FIT_ABS;
+        for (int k = 0; k < nm; k++) {
+            double na = 0, v = b[k];
+            for (int j = 0; j < d; j++) {
+                na += a[(size_t)k * d + j] * a[(size_t)k * d + j];
+                v += a[(size_t)k * d + j] * psi[j];
+            }
+            na = sqrt(na);
+            im->phi_bind[k] = na > 0 ? (v / na >= -tstar - 1e-9 * (fabs(tstar) + bmax) - FIT_ABS ? 1 : -1) : 0;
+        }
+    }
     if (rate) {
         /* psi is a combination of the bounds that are active at it: step each
          * condition by its rate over a short time and solve again */
@@ -808,7 +824,7 @@ static void need_phi(Net *n, int rate)
         for (int k = 0; k < nm; k++)
             b[k] += h * bd[k];
         free(bd);
-        phi_solve(nm, d, a, b, psi2);
+        (void)phi_solve(nm, d, a, b, psi2);
         for (int j = 0; j < d; j++)
             psi[j] = (psi2[j] - psi[j]) / h;
         free(psi2);
@@ -844,36 +860,42 @@ double net_probe(Net *n, int p)
         }
     }
     if (im->forced && im->forced[p])
-        v = INFINITY;
+        v = im->forced[p] == 1 ? INFINITY : -INFINITY;
     n->probe[p] = v;
     im->pgen[p] = im->m->gen;
     return v;
 }
 
-double net_probe_scale(Net *n, int p)
+double net_probe_scale(Net *n, int p, int rate)
 {
     Impl *im = n->impl;
     const Topo *t = im->cur;
     if (!t || p < 0 || p >= n->n_probe)
         return 0;
     need_inputs(n);
-    const NetRed *r = &t->r;
-    int nx = r->nx, nu = n->nu, nf = r->nf;
-    if (nf && t->nphi)
-        need_phi(n, 0);
-    const double *xs = im->m->x + n->x_off;
+    if (rate)
+        need_xd(n);
+    int nx = t->r.nx, nu = n->nu, nf = t->r.nf;
+    const double *cx = t->cx + (size_t)p * nx, *cu = t->cu + (size_t)p * nu, *cud = t->cud + (size_t)p * nu;
+    const double *x = rate ? im->xd : im->m->x + n->x_off, *u = rate ? im->ud : im->u;
     double s = 0;
-    for (int a = t->et_off[p]; a < t->et_off[p + 1]; a++) {
-        int j = t->et_node[a];
-        double e = 0;
-        for (int k = 0; k < nx; k++)
-            e += r->Pe[(size_t)j * nx + k] * xs[k];
-        for (int k = 0; k < nu; k++)
-            e += r->Qe[(size_t)j * nu + k] * im->u[k];
-        for (int f = 0; f < nf && t->nphi; f++)
-            e += r->F[(size_t)j * nf + f] * im->phi[f];
-        s += fabs(t->et_coef[a] * e);
+    for (int j = 0; j < nx; j++)
+        s += fabs(cx[j] * x[j]);
+    for (int j = 0; j < nu; j++)
+        s += fabs(cu[j] * u[j]);
+    if (!rate)
+        for (int j = 0; j < nu; j++)
+            s += fabs(cud[j] * im->ud[j]);
+    if (nf && t->nphi) {
+        need_phi(n, rate);
+        for (int f = 0; f < nf; f++)
+            s += fabs(t->cf[(size_t)p * nf + f] * (rate ? im->phid : im->phi)[f]);
     }
+    /* a value that is a small difference of large ones (a current just
+     * commutated, a state projected at an event) carries the round-off of
+     * the network's own scale */
+    if (!rate)
+        s += t->through[p] ? im->iscale : im->escale;
     return s;
 }
 
@@ -895,28 +917,34 @@ double net_probe_rate(Net *n, int p)
     return v;
 }
 
+/* Does row p of t read input k directly?  Round-off of the reduction is no
+ * dependence: compare with the row's size. */
+static int row_depends(const Net *n, const Topo *t, int p, int k)
+{
+    const double *cx = t->cx + (size_t)p * t->r.nx, *cu = t->cu + (size_t)p * n->nu;
+    const double *cud = t->cud + (size_t)p * n->nu;
+    double big = 1;
+    for (int j = 0; j < t->r.nx; j++)
+        big = fmax(big, fabs(cx[j]));
+    for (int j = 0; j < n->nu; j++)
+        big = fmax(big, fmax(fabs(cu[j]), fabs(cud[j])));
+    return fabs(cu[k]) > 1e-10 * big || fabs(cud[k]) > 1e-10 * big;
+}
+
 int net_probe_depends(const Net *n, int p, int k)
 {
     const Impl *im = n->impl;
     const Topo *t = im->cur;
     if (!t || p < 0 || p >= n->n_probe || k < 0 || k >= n->nu)
         return 0;
-    const double *cx = t->cx + (size_t)p * t->r.nx, *cu = t->cu + (size_t)p * n->nu;
-    const double *cud = t->cud + (size_t)p * n->nu;
-    /* round-off of the reduction is no dependence: compare with the row's size */
-    double big = 1;
-    for (int j = 0; j < t->r.nx; j++)
-        big = fmax(big, fabs(cx[j]));
-    for (int j = 0; j < n->nu; j++)
-        big = fmax(big, fmax(fabs(cu[j]), fabs(cud[j])));
-    if (fabs(cu[k]) > 1e-10 * big || fabs(cud[k]) > 1e-10 * big)
+    if (row_depends(n, t, p, k))
         return 1;
     /* a value on a floating part depends on every condition that decides phi */
     int nf = t->r.nf, onphi = 0;
     for (int i = 0; i < nf && t->nphi && !onphi; i++)
         onphi = t->cf[(size_t)p * nf + i] != 0;
     for (int m = 0; onphi && m < t->nmarg; m++)
-        if (t->marg[m] != p && net_probe_depends(n, t->marg[m], k))
+        if (row_depends(n, t, t->marg[m], k))
             return 1;
     return 0;
 }
@@ -1073,14 +1101,16 @@ static int fit(Net *n, const char *when)
         if (rc)
             return rc;
     }
-    /* inductive through values the topology does not carry */
+    /* inductive through values the topology does not carry.  At the start
+     * they are the users' initial values, which need not fit any topology:
+     * the projection moves them and net_warn_start says so. */
+    if (m->at_start)
+        return 0;
     const double *xs = m->x + n->x_off;
-    double *inew = im->i, scale = 0, big = 0;
+    double *inew = im->i, scale = im->iscale, big = 0;
     net_gemv(t->r.Pi, nl, t->r.nx, xs, inew, 0);
-    for (int l = 0; l < nl; l++) {
-        scale = fmax(scale, fabs(im->i0[l]));
+    for (int l = 0; l < nl; l++)
         inew[l] -= im->i0[l];
-    }
     for (int l = 0; l < nl; l++)
         big = fmax(big, fabs(inew[l]));
     if (big <= FIT_REL * scale + FIT_ABS)
@@ -1138,7 +1168,14 @@ void net_event_begin(Net *n)
     if (!im->cur)
         return;
     need_inputs(n);
-    net_full_state(n, im->cur, im->m->x + n->x_off, im->u, im->e, im->i0);
+    /* at the start, the users' initial values are what the topology must
+     * carry (net_start kept them); later the state before the instant */
+    if (!im->m->at_start)
+        net_full_state(n, im->cur, im->m->x + n->x_off, im->u, im->e, im->i0);
+    for (int l = 0; l < im->nb.nind; l++)
+        im->iscale = fmax(im->iscale, fabs(im->i0[l]));
+    for (int j = 0; j < n->n_nodes; j++)
+        im->escale = fmax(im->escale, fabs(im->e[j]));
     im->snap = 1;
     memset(im->forced, 0, (size_t)n->n_probe + 1);
 }
@@ -1178,13 +1215,38 @@ int net_retopo(Net *n, double *x)
         snprintf(when, sizeof when, "at t = %.9g s: ", m->t);
     if (!im->snap)
         return changed;
+    return changed;
+}
+
+int net_event_check(Net *n)
+{
+    Impl *im = n->impl;
+    const Topo *t = im->cur;
+    Model *m = im->m;
+    if (!t || !im->snap)
+        return 0;
+    char when[64];
+    snprintf(when, sizeof when, "at t = %.9g s: ", m->t);
     memset(im->forced, 0, (size_t)n->n_probe + 1);
     m->gen++;
+    if (t->nphi) {
+        /* no potential of a floating part keeps every blocking element at its
+         * edge blocked: those at the violated ends conduct together, the
+         * others stay as they are; the rest is decided in the next pass */
+        need_phi(n, 0);
+        if (im->phi_t < -im->phi_tol) {
+            for (int k = 0; k < t->nmarg; k++)
+                if (im->phi_bind[k])
+                    im->forced[t->marg[k]] = im->phi_bind[k] > 0 ? 1 : 2;
+            m->gen++;
+            return 1;
+        }
+    }
     int f = fit(n, when);
     if (f < 0) {
         m->failed = 1;
         return -1;
     }
     m->gen++;
-    return changed || f > 0;
+    return f;
 }

@@ -197,6 +197,11 @@ static int event_loop(Model *m)
         }
         int changed = 0;
         memset(flag, 0, (size_t)m->n_blk);
+        for (int n = 0; n < m->n_net && rc == 0; n++) {
+            rc = net_event_check(m->net[n]) < 0 ? -1 : 0;
+        }
+        if (rc)
+            break;
         for (int k = 0; k < m->n_sched; k++) {
             BlockCtx *b = &m->blk[m->sched[k]];
             if (b->type->event && b->type->event(b)) {
