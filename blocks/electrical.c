@@ -168,18 +168,19 @@ static const BlockType voltage_source = {
 
 static const PortSpec i_in[] = { { "i", 1 } };
 
-/* Like PLECS's arrow: the current i enters the source at n and leaves it at
- * p, i.e. it is driven out of p into the circuit (through n -> p). */
+/* As in SPICE, Modelica and Simscape: a positive current i enters the
+ * source at p and leaves it at n, so it is driven out of n into the circuit
+ * (PLECS draws the same as an arrow from p to n). */
 static int ccs_stamp(BlockCtx *c, NetBuild *nb)
 {
-    nb_src(nb, N, P, 0, 1.0, 0.0);
+    nb_src(nb, P, N, 0, 1.0, 0.0);
     return 0;
 }
 
 static const BlockType current_source = {
     .name = "CurrentSource", .family = "electrical",
-    .help = "ideal controlled current source: input i flows from n through the source "
-            "to p (out of p into the circuit)",
+    .help = "ideal controlled current source: input i flows from p through the source to n "
+            "(into the circuit at n), as in SPICE",
     .in = i_in, .n_in = COUNT(i_in),
     .phys = pn_ports, .n_phys = COUNT(pn_ports),
     .flags = BT_PHYSICAL,

@@ -48,6 +48,7 @@ typedef struct Topo {
     double  *me;                /* nmarg x ne: their coefficients on the node values */
     int      nphi;              /* floating directions the blocking conditions span */
     unsigned char *through;     /* per probe: reads through values (else across) */
+    unsigned char *undet;       /* per probe: reads a potential nothing decides */
     double  *Vphi;              /* nf x nphi: an orthonormal basis of them */
     int      inject;            /* some source drives a floating direction (Hf != 0) */
     size_t   bytes;             /* memory held, for the cache's bound */

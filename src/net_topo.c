@@ -22,6 +22,10 @@
  * injection into a floating part, a forward bias from a spike. */
 #define FIT_REL 1e-9
 #define FIT_ABS 1e-12
+/* A row on the floating directions lies in the span the blocking
+ * conditions decide when what is outside is below this (relative; the
+ * directions come from SVDs). */
+#define PHI_TOL 1e-6
 
 static size_t cache_bytes_total;   /* of the model being run; reset by net_compile */
 
@@ -63,6 +67,7 @@ static void topo_free(Topo *t)
     free(t->me);
     free(t->Vphi);
     free(t->through);
+    free(t->undet);
     free(t);
 }
 
@@ -260,9 +265,10 @@ static double outside_phi(const Topo *t, const double *v)
 }
 
 /* Floating parts are allowed where nothing depends on their potential, or
- * where blocking conditions at their edges decide it.  A probe that reads
- * an undecided potential, or a source that drives a floating part no
- * blocking element touches, is an error naming them. */
+ * where blocking conditions at their edges decide it.  A source that drives
+ * a floating part no blocking element touches is an error naming it; the
+ * probes that would read an undecided potential are marked (t->undet), and
+ * reading one is the error. */
 static int check_floating(Net *n, Topo *t, const NetSys *s, const char *when)
 {
     Impl *im = n->impl;
@@ -280,28 +286,17 @@ static int check_floating(Net *n, Topo *t, const NetSys *s, const char *when)
         double *h = im->tmp;
         for (int f = 0; f < nf; f++)
             h[f] = r->Hf[(size_t)f * nu + k];
-        if (outside_phi(t, h) <= 1e-9)
+        if (outside_phi(t, h) <= PHI_TOL)
             continue;
         for (int f = 0; f < nf; f++)
             dir[f] = h[f] != 0;
         netla_floating_msg(s, r, dir, 1, NULL, err, sizeof err);
         rc = -1;
     }
-    /* a value nothing decides, read by a probe */
-    for (int e = 0; e < n->n_elem && rc == 0; e++) {
-        const BlockCtx *b = n->elem[e];
-        for (int p = b->probe0; p < b->probe0 + b->n_probes && rc == 0; p++) {
-            const double *cf = t->cf + (size_t)p * nf;
-            if (is_marg[p] || outside_phi(t, cf) <= 1e-9)
-                continue;
-            for (int f = 0; f < nf; f++)
-                dir[f] = fabs(cf[f]) > 1e-9;
-            char who[600];
-            snprintf(who, sizeof who, "'%s'", b->path);
-            netla_floating_msg(s, r, dir, 0, who, err, sizeof err);
-            rc = -1;
-        }
-    }
+    /* values nothing decides: an error when a block reads one (net_probe) */
+    t->undet = net_xcalloc((size_t)np + 1, 1);
+    for (int p = 0; p < np; p++)
+        t->undet[p] = !is_marg[p] && outside_phi(t, t->cf + (size_t)p * nf) > PHI_TOL;
     for (size_t k = 0; k < (size_t)nf * nu && !t->inject; k++)
         t->inject = r->Hf[k] != 0;
     if (rc)
@@ -630,6 +625,8 @@ void net_project(Net *n, const Topo *t, const double *e, const double *i, double
     n->nx = r->nx;
 }
 
+static void msg_sys(const Net *n, NetSys *s);
+
 /*---- evaluation, once per generation of the model ----*/
 
 static void need_inputs(Net *n)
@@ -837,6 +834,36 @@ static void need_phi(Net *n, int rate)
     free(psi);
 }
 
+/* A block reads a value on a floating part that no blocking condition
+ * decides: the error names the nodes and the block (once). */
+static void undetermined(Net *n, const Topo *t, int p)
+{
+    Impl *im = n->impl;
+    if (im->m->failed)
+        return;
+    const BlockCtx *reader = NULL;
+    for (int e = 0; e < n->n_elem && !reader; e++)
+        if (p >= n->elem[e]->probe0 && p < n->elem[e]->probe0 + n->elem[e]->n_probes)
+            reader = n->elem[e];
+    int nf = t->r.nf, *dir = net_xcalloc((size_t)nf, sizeof *dir);
+    for (int f = 0; f < nf; f++)
+        dir[f] = fabs(t->cf[(size_t)p * nf + f]) > 1e-9;
+    char who[600], err[2048];
+    snprintf(who, sizeof who, "'%s'", reader ? reader->path : "?");
+    NetSys ms;
+    msg_sys(n, &ms);
+    netla_floating_msg(&ms, &t->r, dir, 0, who, err, sizeof err);
+    free((void *)ms.in_name);
+    free((void *)ms.in_dom);
+    free(dir);
+    Model *m = im->m;
+    if (m->n_steps + m->n_events > 0 || m->t != 0)
+        diag_err(m->diag, m->file, 0, 0, "at t = %.9g s: %s", m->t, err);
+    else
+        diag_err(m->diag, m->file, 0, 0, "%s", err);
+    m->failed = 1;
+}
+
 double net_probe(Net *n, int p)
 {
     Impl *im = n->impl;
@@ -845,6 +872,8 @@ double net_probe(Net *n, int p)
         return 0;
     if (im->pgen[p] == im->m->gen)
         return n->probe[p];
+    if (t->undet && t->undet[p] && !im->snap)    /* within an instant it may be passing */
+        undetermined(n, t, p);
     need_inputs(n);
     double v = probe_base(n, t, p, 0);
     int nf = t->r.nf;

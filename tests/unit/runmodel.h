@@ -70,7 +70,7 @@ static double *rm_col(const Model *m, const char *scope, const char *heading, si
 }
 
 /* Final value of a scope column, NAN if absent. */
-static double rm_final(const Model *m, const char *scope, const char *heading)
+static __attribute__((unused)) double rm_final(const Model *m, const char *scope, const char *heading)
 {
     size_t n = 0;
     double *v = rm_col(m, scope, heading, &n);

@@ -210,7 +210,7 @@ static void test_current_source(void)
     Model *m = run("tests/fixtures/elec/current_source.json", NULL, cols, 2, &tr);
     if (!m)
         return;
-    /* 1.5 A driven out of p into R = 2: +3 V at p, 1.5 A through R p->n */
+    /* 1.5 A through the source p -> n, out of n into R = 2: +3 V across R, 1.5 A through R p->n */
     CHECK_REL(tr.y[0][tr.n - 1], 3.0, 1e-12);
     CHECK_REL(tr.y[1][tr.n - 1], 1.5, 1e-12);
     CHECK_REL(tr.y[0][0], 3.0, 1e-12);
