@@ -637,18 +637,18 @@ static void read_sim(const Ctx *c, json_t *v, const DgTok *t)
         if (!num[k]) {
             s->loc_solver = vt->loc;
             if (!json_is_string(x)) {
-                err(c, vt->loc, "simulation: 'solver' must be a string (\"dopri\" or \"bdf\"), got %s",
+                err(c, vt->loc, "simulation: 'solver' must be a string (\"auto\", \"dopri\" or \"bdf\"), got %s",
                     jtype(x));
                 continue;
             }
             const char *sv = json_string_value(x);
-            if (strcmp(sv, "dopri") != 0 && strcmp(sv, "bdf") != 0) {
-                static const char *const solvers[] = { "dopri", "bdf" };
-                const char *near = diag_nearest(sv, solvers, 2);
+            if (strcmp(sv, "auto") != 0 && strcmp(sv, "dopri") != 0 && strcmp(sv, "bdf") != 0) {
+                static const char *const solvers[] = { "auto", "dopri", "bdf" };
+                const char *near = diag_nearest(sv, solvers, 3);
                 err(c, vt->loc, "simulation: unknown solver '%s'%s%s%s", sv,
                     DIAG_DYM(near));
-                hint(c, "solvers: \"dopri\" (Dormand-Prince 5(4), the default) and "
-                     "\"bdf\" (stiff systems)");
+                hint(c, "solvers: \"auto\" (the default: Dormand-Prince 5(4), BDF where the model is "
+                     "stiff), \"dopri\" and \"bdf\"");
                 continue;
             }
             s->solver = strdup(sv);

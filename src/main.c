@@ -46,6 +46,9 @@ static const char usage_run[] =
     "  --set NAME=EXPR      override a model variable\n"
     "  --set BLOCK.PARAM=EXPR  override a block parameter (path 'Sub/Block.param')\n"
     "  --stop T             stop time in seconds (default: the file's)\n"
+    "  --reltol R, --abstol A, --max-step H\n"
+    "                       integration settings, overriding the file's (reltol:\n"
+    "                       the accuracy of the traces against their range)\n"
     "  --no-png             write CSV only\n"
     "  --hold LABEL         keep this run's traces in DIR under LABEL; later\n"
     "                       pictures in DIR draw every held run beside the current\n"
@@ -104,7 +107,7 @@ typedef struct RunArgs {
     const char *model, *out, *hold;
     SetArg set[256];
     int n_set;
-    double stop, t0, t1;
+    double stop, t0, t1, reltol, abstol, max_step;
     int png, quiet, width, height, n_cursors;
     double cursor[2];
 } RunArgs;
@@ -133,6 +136,15 @@ static int parse_run(int argc, char **argv, RunArgs *a, const char *usage, int f
         else if (full && strcmp(s, "--stop") == 0 && more) {
             if (!parse_num(argv[++i], &a->stop) || !(a->stop > 0))
                 return usage_error(usage, "--stop needs a positive time in seconds, got '%s'", argv[i]);
+        } else if (full && strcmp(s, "--reltol") == 0 && more) {
+            if (!parse_num(argv[++i], &a->reltol) || !(a->reltol > 0 && a->reltol < 1))
+                return usage_error(usage, "--reltol needs a number between 0 and 1, got '%s'", argv[i]);
+        } else if (full && strcmp(s, "--abstol") == 0 && more) {
+            if (!parse_num(argv[++i], &a->abstol) || !(a->abstol > 0) || !isfinite(a->abstol))
+                return usage_error(usage, "--abstol needs a positive number, got '%s'", argv[i]);
+        } else if (full && strcmp(s, "--max-step") == 0 && more) {
+            if (!parse_num(argv[++i], &a->max_step) || !(a->max_step > 0) || !isfinite(a->max_step))
+                return usage_error(usage, "--max-step needs a positive time in seconds, got '%s'", argv[i]);
         } else if (full && strcmp(s, "--no-png") == 0)
             a->png = 0;
         else if (full && strcmp(s, "--hold") == 0 && more) {
@@ -158,7 +170,8 @@ static int parse_run(int argc, char **argv, RunArgs *a, const char *usage, int f
             a->quiet = 1;
         else if (s[0] == '-' && s[1]) {
             static const char *const valued[] = { "--set", "-o", "--out", "--stop", "--hold", "--size",
-                                                  "--from", "--to", "--cursor" };
+                                                  "--from", "--to", "--cursor", "--reltol", "--abstol",
+                                                  "--max-step" };
             for (int k = 0; k < (int)(sizeof valued / sizeof *valued); k++)
                 if (strcmp(s, valued[k]) == 0 && !more && (full || k == 0))
                     return usage_error(usage, "option '%s' needs a value", s);
@@ -223,7 +236,8 @@ static int cmd_run(int argc, char **argv, int check_only)
         model_free(m);
         return 0;
     }
-    SimOpts so = { .stop = a.stop, .progress = !a.quiet };
+    SimOpts so = { .stop = a.stop, .reltol = a.reltol, .abstol = a.abstol, .max_step = a.max_step,
+                   .progress = !a.quiet };
     int rc = sim_run(m, &so);
     double t_sim = now_s();
     if (rc == 0) {

@@ -117,6 +117,7 @@ void   sched_mark_rates(Model *m);          /* OutPort.rate_ok from .rate callba
 
 typedef struct SimOpts {
     double stop;                 /* NAN: from the file                        */
+    double reltol, abstol, max_step;   /* 0 or NAN: from the file            */
     int    progress;             /* show progress on stderr                   */
 } SimOpts;
 int sim_run(Model *m, const SimOpts *o);   /* 0 or -1 after reporting */

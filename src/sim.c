@@ -19,40 +19,7 @@
 
 #include "model.h"
 #include "net.h"
-
-enum {
-    MAX_PASSES = 64,        /* passes of the event loop at one instant         */
-    MAX_SAME_INSTANT = 50,  /* event instants in a row at one time: chattering */
-};
-
-typedef struct Run {
-    Model      *m;
-    SUNContext  ctx;
-    N_Vector    y;
-    N_Vector    yi;         /* interpolated states for the recording          */
-    double     *x0, *f0;    /* state and its rate at the start of the step     */
-    double     *x1, *f1;    /* ... at its end                                  */
-    double     *xm, *xj;    /* at the midpoint (dense output), at a sample     */
-    int         bdf;
-    void       *mem;
-    SUNMatrix   A;
-    SUNLinearSolver LS;
-    int         n;          /* integrator length: max(nx, 1)                   */
-    int         nzc;
-    int        *roots;
-    double      stop;
-    double      t_last_event;
-    int         same_instant;
-    int         ncols;      /* all scopes' columns                              */
-    double     *rowbuf;     /* 5 rows of ncols: before, after, midpoint, sample,
-                               and the one record() gathers into          */
-    double     *scale;      /* per column: largest magnitude recorded so far     */
-    double      tol_rel, tol_abs;   /* of the recorded polyline              */
-    unsigned char *cone;    /* per block: a scope depends on it                 */
-    double      last_rec;
-    double      last_progress;   /* wall time of the last progress line */
-    int         progress_shown;
-} Run;
+#include "sim_int.h"
 
 /*---- evaluation ----*/
 
@@ -88,7 +55,7 @@ static void eval_derivs(Model *m)
 /* The integrator's vectors are borrowed for the call: blocks read m->x. */
 /* f = dx/dt at (t, x): outputs, then derivatives.  The buffers are
  * borrowed for the call: blocks read and write through m->x and m->dx. */
-static void state_rate(Model *m, double t, double *x, double *f)
+void sim_state_rate(Model *m, double t, double *x, double *f)
 {
     double *xs = m->x, *dxs = m->dx;
     m->x = x;
@@ -102,10 +69,10 @@ static void state_rate(Model *m, double t, double *x, double *f)
     m->dx = dxs;
 }
 
-static int rhs(double t, N_Vector y, N_Vector ydot, void *user)
+int sim_rhs(double t, N_Vector y, N_Vector ydot, void *user)
 {
     Model *m = user;
-    state_rate(m, t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
+    sim_state_rate(m, t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
     return m->failed ? -1 : 0;
 }
 
@@ -120,7 +87,7 @@ static void eval_zc(Model *m, double *g)
         net_zc(m->net[n], g + m->net[n]->zc_off);
 }
 
-static int roots(double t, N_Vector y, double *g, void *user)
+int sim_roots(double t, N_Vector y, double *g, void *user)
 {
     Model *m = user;
     double *x = m->x;
@@ -305,70 +272,6 @@ static int process_instant(Model *m)
     return event_loop(m);
 }
 
-/*---- integrator ----*/
-
-static int integ_create(Run *r, double t0)
-{
-    Model *m = r->m;
-    double *y = N_VGetArrayPointer(r->y);
-    memcpy(y, m->x, (size_t)m->nx * sizeof *y);
-    if (!m->nx)
-        y[0] = 0;
-    double rtol = m->sim.reltol;
-    double atol = m->sim.abstol == m->sim.abstol && m->sim.abstol > 0 ? m->sim.abstol : 1e-3 * rtol;
-    /* Simulink's default: a fiftieth of the run, so that zero crossings of
-     * inputs are not stepped over where no state limits the step. */
-    double hmax = m->sim.max_step == m->sim.max_step && m->sim.max_step > 0 ? m->sim.max_step
-                                                                           : (r->stop - t0) / 50;
-    int ok = 1;
-    if (r->bdf) {
-        r->mem = CVodeCreate(CV_BDF, r->ctx);
-        ok = r->mem && CVodeInit(r->mem, rhs, t0, r->y) == 0 && CVodeSStolerances(r->mem, rtol, atol) == 0;
-        r->A = SUNDenseMatrix(r->n, r->n, r->ctx);
-        r->LS = SUNLinSol_Dense(r->y, r->A, r->ctx);
-        ok = ok && CVodeSetLinearSolver(r->mem, r->LS, r->A) == 0 && CVodeSetUserData(r->mem, m) == 0 &&
-             CVodeSetMaxNumSteps(r->mem, 1000000) == 0;
-        if (ok)
-            ok = CVodeSetMaxStep(r->mem, hmax) == 0;
-        if (ok && r->nzc)
-            ok = CVodeRootInit(r->mem, r->nzc, roots) == 0 && CVodeSetNoInactiveRootWarn(r->mem) == 0;
-    } else {
-        r->mem = ERKStepCreate(rhs, t0, r->y, r->ctx);
-        ok = r->mem && ERKStepSetTableNum(r->mem, ARKODE_DORMAND_PRINCE_7_4_5) == 0 &&
-             ERKStepSStolerances(r->mem, rtol, atol) == 0 && ERKStepSetUserData(r->mem, m) == 0 &&
-             ERKStepSetMaxNumSteps(r->mem, 1000000) == 0;
-        if (ok)
-            ok = ERKStepSetMaxStep(r->mem, hmax) == 0;
-        if (ok && r->nzc)
-            ok = ERKStepRootInit(r->mem, r->nzc, roots) == 0 && ERKStepSetNoInactiveRootWarn(r->mem) == 0;
-    }
-    if (ok && m->sim.init_step == m->sim.init_step && m->sim.init_step > 0)
-        ok = r->bdf ? CVodeSetInitStep(r->mem, m->sim.init_step) == 0
-                    : ERKStepSetInitStep(r->mem, m->sim.init_step) == 0;
-    if (!ok)
-        diag_err(m->diag, m->file, 0, 0, "cannot set up the %s integrator", r->bdf ? "BDF" : "Dormand-Prince");
-    return ok ? 0 : -1;
-}
-
-static int integ_reinit(Run *r)
-{
-    Model *m = r->m;
-    double *y = N_VGetArrayPointer(r->y);
-    memcpy(y, m->x, (size_t)m->nx * sizeof *y);
-    int rc = r->bdf ? CVodeReInit(r->mem, m->t, r->y) : ERKStepReInit(r->mem, rhs, m->t, r->y);
-    return rc == 0 ? 0 : -1;
-}
-
-static void integ_free(Run *r)
-{
-    if (r->bdf) {
-        CVodeFree(&r->mem);
-        SUNLinSolFree(r->LS);
-        SUNMatDestroy(r->A);
-    } else
-        ERKStepFree(&r->mem);
-}
-
 static const char *flag_text(int bdf, int flag)
 {
     return bdf ? CVodeGetReturnFlagName(flag) : ERKStepGetReturnFlagName(flag);
@@ -379,7 +282,7 @@ static const char *flag_text(int bdf, int flag)
  * by more than the tolerance (relative to each trace's size so far).
  * Traces stay faithful — peaks, oscillations — at large steps, and smooth
  * stretches cost no samples. */
-enum { MAX_REFINE = 128 };   /* samples recorded inside one step, at most */
+enum { MAX_REFINE = 128, MAX_EXTREMA = 8 };   /* samples recorded inside one step, at most */
 
 /* The blocks a scope's inputs depend on: back along signals from the
  * scopes, and from a physical block to the drivers of its network's inputs.
@@ -452,6 +355,62 @@ static void quartic(const Run *r, double h, double theta, double *x)
  * from the straight line by rho tolerances, the deviation of a line over
  * 1/n of the step is about rho/n^2 — so record n-1 evenly spaced samples
  * with n^2 >= 2 rho. */
+/* The row at theta in (0, 1) of the step [t0, t1], into yj. */
+static void row_inside(Run *r, double t0, double t1, double theta, double *yj)
+{
+    if (theta == 0.5) {
+        memcpy(yj, r->rowbuf + 2 * (size_t)r->ncols, (size_t)r->ncols * sizeof *yj);
+        return;
+    }
+    quartic(r, t1 - t0, theta, r->xj);
+    row_at(r, t0 + (t1 - t0) * theta, r->xj, yj);
+}
+
+/* Interior extrema of the traces: the parabola through a trace's values at
+ * the ends and the middle of the step puts one at theta; one evaluation
+ * there and a second parabola through it and its two neighbours place it
+ * (to the accuracy of the step's own interpolation).  Extrema matter where
+ * a user reads them (a maximum, its time, the period between them), and a
+ * flat top sticks out of its chord by less than the drawing tolerance. */
+static int extrema(Run *r, double t0, const double *y0, double t1, const double *y1, double *ex)
+{
+    int nc = r->ncols, nex = 0;
+    const double *ym = r->rowbuf + 2 * (size_t)nc;
+    double *yj = r->rowbuf + 3 * (size_t)nc;
+    for (int k = 0; k < nc && nex < MAX_EXTREMA; k++) {
+        double A = 2 * y1[k] + 2 * y0[k] - 4 * ym[k], B = 4 * ym[k] - 3 * y0[k] - y1[k];
+        if (!(A != 0) || !isfinite(A))
+            continue;
+        double th = -B / (2 * A), peak = y0[k] + th * (B + th * A);
+        double out = A < 0 ? peak - fmax(y0[k], y1[k]) : fmin(y0[k], y1[k]) - peak;
+        if (!(th > 0.02 && th < 0.98) || !(out > 1e-3 * (r->tol_rel * r->scale[k] + r->tol_abs)))
+            continue;
+        int dup = 0;
+        for (int j = 0; j < nex && !dup; j++)
+            dup = fabs(ex[j] - th) < 1e-2;
+        if (dup)
+            continue;
+        /* the second parabola: through (a, ya), (th, y), (b, yb) with a, b the
+         * neighbours of th among 0, 1/2, 1 */
+        row_inside(r, t0, t1, th, yj);
+        double a = th < 0.5 ? 0 : 0.5, b = a + 0.5, ya = a == 0 ? y0[k] : ym[k], yb = b == 1 ? y1[k] : ym[k];
+        double yt = yj[k], d1 = (yt - ya) / (th - a), d2 = (yb - yt) / (b - th), c2 = (d2 - d1) / (b - a);
+        double th2 = c2 != 0 ? 0.5 * (a + th) - d1 / (2 * c2) : th;
+        ex[nex++] = th2 > a && th2 < b ? th2 : th;
+    }
+    return nex;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+/* Between t0 and t1 (rows y0, y1): if the solution at the midpoint strays
+ * from the straight line by rho tolerances, the deviation of a line over
+ * 1/n of the step is about rho/n^2 — so record n-1 evenly spaced samples
+ * with n^2 >= 2 rho; and a sample at every interior extremum. */
 static int refine(Run *r, double t0, const double *y0, double t1, const double *y1)
 {
     Model *m = r->m;
@@ -469,19 +428,28 @@ static int refine(Run *r, double t0, const double *y0, double t1, const double *
         if (e > rho)
             rho = e;
     }
-    if (!(rho > 1))
-        return 0;
-    int n = (int)ceil(sqrt(2 * rho));
-    n = n < 2 ? 2 : n > MAX_REFINE ? MAX_REFINE : n + (n & 1);   /* even: the midpoint is one */
-    for (int j = 1; j < n; j++) {
-        double tj = t0 + (t1 - t0) * j / n;
-        const double *row = 2 * j == n ? ym : yj;
-        if (2 * j != n) {
-            quartic(r, t1 - t0, (double)j / n, r->xj);
-            row_at(r, tj, r->xj, yj);
-        }
+    double th[MAX_REFINE + MAX_EXTREMA];
+    int nth = 0;
+    if (rho > 1) {
+        int n = (int)ceil(sqrt(2 * rho));
+        n = n < 2 ? 2 : n > MAX_REFINE ? MAX_REFINE : n + (n & 1);   /* even: the midpoint is one */
+        for (int j = 1; j < n; j++)
+            th[nth++] = (double)j / n;
+    }
+    int nex = extrema(r, t0, y0, t1, y1, th + nth);
+    for (int j = nth; j < nth + nex; j++)      /* an extremum replaces an even sample near it */
+        for (int i = 0; i < nth; i++)
+            if (fabs(th[i] - th[j]) < 0.25 / (nth + 1) && th[i] != 0.5)
+                th[i] = th[j];
+    nth += nex;
+    qsort(th, (size_t)nth, sizeof *th, cmp_double);
+    for (int j = 0; j < nth; j++) {
+        if (j > 0 && th[j] == th[j - 1])
+            continue;
+        double tj = t0 + (t1 - t0) * th[j];
+        row_inside(r, t0, t1, th[j], yj);
         m->t = tj;
-        if (append_row(m, tj, row) != 0)
+        if (append_row(m, tj, yj) != 0)
             return -1;
     }
     return 0;
@@ -533,6 +501,12 @@ static void progress(Run *r, int last)
 
 int sim_run(Model *m, const SimOpts *o)
 {
+    if (o && o->reltol > 0)
+        m->sim.reltol = o->reltol;
+    if (o && o->abstol > 0)
+        m->sim.abstol = o->abstol;
+    if (o && o->max_step > 0)
+        m->sim.max_step = o->max_step;
     Run r = { .m = m };
     double t0 = m->sim.start == m->sim.start ? m->sim.start : 0;
     r.stop = o && o->stop == o->stop ? o->stop : m->sim.stop == m->sim.stop ? m->sim.stop : 1.0;
@@ -540,7 +514,18 @@ int sim_run(Model *m, const SimOpts *o)
         diag_err(m->diag, m->file, 0, 0, "stop time %g must be after the start time %g", r.stop, t0);
         return -1;
     }
-    r.bdf = m->sim.solver && strcmp(m->sim.solver, "bdf") == 0;
+    r.solver = !m->sim.solver || strcmp(m->sim.solver, "auto") == 0 ? SOLVER_AUTO
+               : strcmp(m->sim.solver, "bdf") == 0                 ? SOLVER_BDF
+                                                                    : SOLVER_DOPRI;
+    /* reltol is the accuracy of the recorded traces against their range: the
+     * local error per step is held at a fifth of it, so that what the steps
+     * add up to stays within it (DOPRI's cost grows as tol^(-1/5): 1.4x) */
+    r.rtol = INTEG_TOL_FRACTION * m->sim.reltol;
+    r.atol = INTEG_TOL_FRACTION *
+             (m->sim.abstol == m->sim.abstol && m->sim.abstol > 0 ? m->sim.abstol : 1e-3 * m->sim.reltol);
+    /* Simulink's default: a fiftieth of the run, so that zero crossings of
+     * inputs are not stepped over where no state limits the step. */
+    r.hmax = m->sim.max_step == m->sim.max_step && m->sim.max_step > 0 ? m->sim.max_step : (r.stop - t0) / 50;
     r.n = m->nx > 0 ? m->nx : 1;
     r.nzc = m->nzc;
     r.roots = calloc((size_t)r.nzc + 1, sizeof *r.roots);
@@ -585,10 +570,10 @@ int sim_run(Model *m, const SimOpts *o)
         rc = record(m, r.rowbuf + 4 * (size_t)r.ncols);
     r.last_rec = t0;
     if (rc == 0)
-        rc = integ_create(&r, t0);
+        rc = integ_start(&r);
     if (rc == 0) {
         memcpy(r.x0, m->x, (size_t)m->nx * sizeof *r.x0);
-        state_rate(m, t0, r.x0, r.f0);
+        sim_state_rate(m, t0, r.x0, r.f0);
     }
 
     while (rc == 0 && m->t < r.stop) {
@@ -608,7 +593,7 @@ int sim_run(Model *m, const SimOpts *o)
         m->n_steps++;
         memcpy(m->x, N_VGetArrayPointer(r.y), (size_t)m->nx * sizeof *m->x);
         memcpy(r.x1, m->x, (size_t)m->nx * sizeof *r.x1);
-        state_rate(m, tret, r.x1, r.f1);     /* also the outputs at tret */
+        sim_state_rate(m, tret, r.x1, r.f1);     /* also the outputs at tret */
         rc = record_refined(&r, tret);
         memcpy(r.x0, r.x1, (size_t)r.n * sizeof *r.x0);
         memcpy(r.f0, r.f1, (size_t)r.n * sizeof *r.f0);
@@ -642,13 +627,11 @@ int sim_run(Model *m, const SimOpts *o)
             rc = process_instant(m);
             if (rc == 0)
                 rc = record(m, r.rowbuf + 4 * (size_t)r.ncols);
-            if (rc == 0 && integ_reinit(&r) != 0) {
-                diag_err(m->diag, m->file, 0, 0, "cannot restart the integrator at t = %.9g s", m->t);
-                rc = -1;
-            }
+            if (rc == 0)
+                rc = integ_start(&r);
             if (rc == 0) {     /* the state may have jumped: the next step starts here */
                 memcpy(r.x0, m->x, (size_t)m->nx * sizeof *r.x0);
-                state_rate(m, m->t, r.x0, r.f0);
+                sim_state_rate(m, m->t, r.x0, r.f0);
             }
         }
         if (show)

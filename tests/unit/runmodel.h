@@ -15,7 +15,7 @@
  * (NULL-terminated `sets`, may be NULL) and stop time `stop` (NAN: the
  * file's).  Diagnostics go to `d` (caller initialises; set d->out to capture).
  * Returns the model (free with rm_free) or NULL if any stage failed. */
-static Model *rm_run(const char *path, const char *const *sets, double stop, DiagList *d)
+static Model *rm_run_opts(const char *path, const char *const *sets, const SimOpts *o, DiagList *d)
 {
     Diagram *dg = dgm_read(path, d);
     if (!dg)
@@ -32,14 +32,20 @@ static Model *rm_run(const char *path, const char *const *sets, double stop, Dia
         sa[ns].expr = eq + 1;
     }
     Model *m = model_compile(dg, sa, ns, d);
-    SimOpts o = { .stop = stop, .progress = 0 };
-    if (m && sim_run(m, &o) != 0) {
+    if (m && sim_run(m, o) != 0) {
         model_free(m);
         m = NULL;
     }
     for (int k = 0; k < ns; k++)
         free(copies[k]);
     return m;      /* the model owns its Diagram: model_compile and model_free free it */
+}
+
+/* The same with the file's settings and stop time `stop` (NAN: the file's). */
+static __attribute__((unused)) Model *rm_run(const char *path, const char *const *sets, double stop, DiagList *d)
+{
+    SimOpts o = { .stop = stop, .progress = 0 };
+    return rm_run_opts(path, sets, &o, d);
 }
 
 static void rm_free(Model *m) { if (m) model_free(m); }

@@ -388,7 +388,9 @@ static void test_top_errors(void)
     ERR("{ \"flange\": 1, \"simulation\": { \"solver\": \"dopr\" } }",
         "t.json:1:42: error: simulation: unknown solver 'dopr' (did you mean 'dopri'?)");
     ERR("{ \"flange\": 1, \"simulation\": { \"solver\": 1 } }",
-        "t.json:1:42: error: simulation: 'solver' must be a string (\"dopri\" or \"bdf\"), got number");
+        "t.json:1:42: error: simulation: 'solver' must be a string (\"auto\", \"dopri\" or \"bdf\"), got number");
+    ERR("{ \"flange\": 1, \"simulation\": { \"solver\": \"autp\" } }",
+        "t.json:1:42: error: simulation: unknown solver 'autp' (did you mean 'auto'?)");
     ERR("{ \"flange\": 1, \"simulation\": { \"reltol\": -1 } }",
         "t.json:1:42: error: simulation: 'reltol' must be > 0, got -1");
     ERR("{ \"flange\": 1, \"simulation\": { \"max_step\": 0 } }", "simulation: 'max_step' must be > 0, got 0");

@@ -15,13 +15,14 @@
 
 typedef struct { size_t n; double *t, *y[4]; } Trace;
 
-static Model *run(const char *path, const char *const *sets, const char *const *cols, int ncol, Trace *tr,
-                  int warnings_ok)
+static Model *run_at(const char *path, const char *const *sets, double reltol, const char *const *cols, int ncol,
+                     Trace *tr, int warnings_ok)
 {
     RmCapture cap;
     memset(tr, 0, sizeof *tr);
     rm_capture_begin(&cap);
-    Model *m = rm_run(path, sets, NAN, &cap.d);
+    SimOpts o = { .stop = NAN, .reltol = reltol };
+    Model *m = rm_run_opts(path, sets, &o, &cap.d);
     const char *msg = rm_capture_end(&cap);
     CHECK(m != NULL);
     CHECK(cap.d.n_err == 0 && (warnings_ok || cap.d.n_warn == 0));
@@ -37,6 +38,12 @@ static Model *run(const char *path, const char *const *sets, const char *const *
         CHECK(tr->y[k] != NULL && n == tr->n);
     }
     return m;
+}
+
+static Model *run(const char *path, const char *const *sets, const char *const *cols, int ncol, Trace *tr,
+                  int warnings_ok)
+{
+    return run_at(path, sets, NAN, cols, ncol, tr, warnings_ok);
 }
 
 static void tr_free(Trace *tr)
@@ -141,26 +148,31 @@ static void six_step_current(double Vdc, double R, double L, double f, double *i
     }
 }
 
-static void test_six_step(const char *const *sets, double R, double L)
+/* At the model's settings (reltol 1e-3, the traces' accuracy against their
+ * range: checked at a fifth of it, which the integrator holds its local
+ * error to) and tight (reltol 1e-9: within 1e-7 of the amplitude, the
+ * solver's exactness).  The last periods, where the transient (L/R = 10 ms
+ * at most) is below 1e-12. */
+static void test_six_step(const char *const *sets, double R, double L, double reltol, double rel)
 {
     const char *cols[] = { "ia", "ib", "van" };
     Trace tr;
-    Model *m = run(EX "six_step_inverter.json", sets, cols, 3, &tr, 0);
+    Model *m = run_at(EX "six_step_inverter.json", sets, reltol, cols, 3, &tr, 0);
     if (!m)
         return;
     double ib[7];
     six_step_current(400, R, L, 50, ib);
     CHECK_NEAR(ib[3], -ib[0], 1e-9 * fabs(ib[0]));
     CHECK_NEAR(ib[6], ib[0], 1e-9 * fabs(ib[0]));
-    /* phase a at the sixths of the last periods: the steady state to 1e-5 */
-    for (int per = 7; per < 10; per++)
+    double tol = isnan(reltol) ? 2e-4 * 2 * fabs(ib[0]) : rel * fabs(ib[0]);
+    for (int per = 17; per < 20; per++)
         for (int k = 0; k <= 6; k++) {
             double t = per / 50.0 + k / 300.0;
-            CHECK_NEAR(at(&tr, tr.y[0], t), ib[k], 1e-5 * fabs(ib[0]));
+            CHECK_NEAR(at(&tr, tr.y[0], t), ib[k], tol);
         }
     /* the leg voltage against n is Vdc while the upper IGBT leads, else 0 */
-    CHECK_NEAR(at(&tr, tr.y[2], 0.181), 400, 1e-9);
-    CHECK_NEAR(at(&tr, tr.y[2], 0.191), 0, 1e-9);
+    CHECK_NEAR(at(&tr, tr.y[2], 0.381), 400, 1e-9);
+    CHECK_NEAR(at(&tr, tr.y[2], 0.391), 0, 1e-9);
     tr_free(&tr);
     rm_free(m);
 }
@@ -183,16 +195,16 @@ static void test_dead_time(void)
     double ib[7];
     six_step_current(400, 2, 0.01, 50, ib);
     CHECK(ib[0] < 0 && ib[3] > 0);
-    for (int per = 7; per < 10; per++) {
+    for (int per = 17; per < 20; per++) {
         CHECK_NEAR(at(&tr, tr.y[2], per / 50.0 + 25e-6), 400, 1e-9);
         CHECK_NEAR(at(&tr, tr.y[2], per / 50.0 + 0.01 + 25e-6), 0, 1e-9);
     }
     /* in every dead time the diode that conducts is the one of the IGBT that
      * is to turn on (the currents lag), so nothing changes: the steady
      * state is that of the ideal inverter */
-    for (int per = 7; per < 10; per++)
+    for (int per = 17; per < 20; per++)
         for (int k = 0; k <= 6; k++)
-            CHECK_NEAR(at(&tr, tr.y[0], per / 50.0 + k / 300.0), ib[k], 1e-5 * fabs(ib[0]));
+            CHECK_NEAR(at(&tr, tr.y[0], per / 50.0 + k / 300.0), ib[k], 2e-4 * 2 * fabs(ib[0]));
     tr_free(&tr);
     rm_free(m);
 }
@@ -259,8 +271,9 @@ static void test_forced_diode(void)
 int main(void)
 {
     test_b6();
-    test_six_step(NULL, 2, 0.01);
-    test_six_step((const char *[]){ "R=1", "L=0.01", NULL }, 1, 0.01);
+    test_six_step(NULL, 2, 0.01, NAN, 0);
+    test_six_step((const char *[]){ "R=1", "L=0.01", NULL }, 1, 0.01, NAN, 0);
+    test_six_step((const char *[]){ "R=1", "L=0.01", NULL }, 1, 0.01, 1e-9, 1e-7);
     test_dead_time();
     test_forced_diode();
     test_errors();
