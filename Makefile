@@ -16,14 +16,15 @@ DEB_PKGS = gcc make pkg-config libjansson-dev libsundials-dev liblapacke-dev lib
 ENGINE_O = $(B)/src/diag.o $(B)/src/expr.o $(B)/src/expr_fn.o $(B)/src/dgm_read.o \
            $(B)/src/dgm_edit.o $(B)/src/compile.o $(B)/src/sched.o $(B)/src/blkctx.o $(B)/src/netla.o \
            $(B)/src/net.o $(B)/src/sim.o $(B)/src/trace.o $(B)/src/holds.o $(B)/src/measure.o \
-           $(B)/src/output.o
+           $(B)/src/output.o $(B)/src/sweep.o $(B)/src/sweep_case.o $(B)/src/sweep_meas.o \
+           $(B)/src/sweep_out.o $(B)/src/sweep_mpi.o
 BLOCKS_O = $(B)/blocks/registry.o $(B)/blocks/signal.o $(B)/blocks/discrete.o \
            $(B)/blocks/sources.o $(B)/blocks/rotational.o $(B)/blocks/translational.o \
            $(B)/blocks/electrical.o $(B)/blocks/sensors.o \
            $(B)/blocks/control.o $(B)/blocks/nonlinear.o $(B)/blocks/routing.o \
            $(B)/blocks/power.o $(B)/blocks/machines.o
 RENDER_O = $(B)/render/glctx_osmesa.o $(B)/render/plot_gl.o $(B)/render/text.o \
-           $(B)/render/png.o
+           $(B)/render/png.o $(B)/render/heat.o
 CLI_O    = $(B)/src/main.o
 
 # Linked statically (the -dev packages ship the archives): a run is short,
@@ -36,13 +37,31 @@ RENDER_CFLAGS = -fPIC $(shell pkg-config --cflags freetype2 2>/dev/null)
 
 UNIT_TESTS = $(patsubst tests/unit/%.c,$(B)/tests/%,$(wildcard tests/unit/test_*.c))
 
-.PHONY: all test unit demo bench deps clean san
+# `make mpi`: build/flange-mpi, flange with sweeps over MPI (Open MPI's
+# mpicc; the default build needs no MPI).  `make test` builds it too when
+# mpicc is there, and tests/cli_sweep.sh runs it under mpirun.
+MPICC   ?= mpicc
+MPI_DEB  = libopenmpi-dev openmpi-bin
+MPI_BIN  = $(if $(shell command -v $(MPICC) 2>/dev/null),$(B)/flange-mpi)
+
+.PHONY: all test unit demo bench deps clean san mpi
 all: $(B)/flange $(B)/libflange-render.so
 
 # Not position-independent: the static libraries would cost thousands of
 # relocations at every start.
 $(B)/flange: $(CLI_O) $(ENGINE_O) $(BLOCKS_O)
 	$(CC) $(LDFLAGS) -no-pie -static-libgcc -o $@ $^ $(ENGINE_LIBS)
+
+$(B)/flange-mpi: $(CLI_O) $(filter-out $(B)/src/sweep_mpi.o,$(ENGINE_O)) $(B)/mpi/sweep_mpi.o $(BLOCKS_O)
+	OMPI_CC=$(CC) $(MPICC) $(LDFLAGS) -no-pie -static-libgcc -o $@ $^ $(ENGINE_LIBS)
+
+$(B)/mpi/sweep_mpi.o: src/sweep_mpi.c $(wildcard src/*.h blocks/block.h)
+	@mkdir -p $(dir $@)
+	OMPI_CC=$(CC) $(MPICC) $(CFLAGS) -DFLANGE_MPI -c -o $@ $<
+
+mpi:
+	@sh tests/deps.sh $(MPI_DEB)
+	@$(MAKE) --no-print-directory $(B)/flange-mpi $(B)/libflange-render.so
 
 $(B)/libflange-render.so: $(RENDER_O)
 	$(CC) $(LDFLAGS) -shared -o $@ $^ $(RENDER_LIBS)
@@ -57,7 +76,11 @@ $(B)/render/%.o: render/%.c $(wildcard render/*.h)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(RENDER_CFLAGS) -c -o $@ $<
 
-# Unit tests link the engine and blocks (not the CLI); test_render also the renderer.
+# Unit tests link the engine and blocks (not the CLI); test_render and
+# test_sweep also the renderer.
+$(B)/tests/test_sweep: tests/unit/test_sweep.c $(ENGINE_O) $(BLOCKS_O) $(RENDER_O) tests/unit/minitest.h
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(RENDER_CFLAGS) -Itests/unit -o $@ $< $(ENGINE_O) $(BLOCKS_O) $(RENDER_O) $(ENGINE_LIBS) $(RENDER_LIBS)
 $(B)/tests/test_render: tests/unit/test_render.c $(ENGINE_O) $(BLOCKS_O) $(RENDER_O) tests/unit/minitest.h
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(RENDER_CFLAGS) -Itests/unit -o $@ $< $(ENGINE_O) $(BLOCKS_O) $(RENDER_O) $(ENGINE_LIBS) $(RENDER_LIBS)
@@ -78,15 +101,15 @@ unit: all $(UNIT_TESTS)
 	@sh tests/run_unit.sh $(UNIT_TESTS)
 
 test: deps
-	@$(MAKE) --no-print-directory all $(UNIT_TESTS)
-	@FLANGE=$(B)/flange sh tests/run_all.sh $(UNIT_TESTS)
+	@$(MAKE) --no-print-directory all $(UNIT_TESTS) $(MPI_BIN)
+	@FLANGE=$(B)/flange FLANGE_MPI=$(B)/flange-mpi sh tests/run_all.sh $(UNIT_TESTS)
 
 demo: deps
 	@$(MAKE) --no-print-directory all
 	@sh tests/demo.sh
 
 bench: deps
-	@$(MAKE) --no-print-directory all $(B)/bench_run $(B)/bench_render
+	@$(MAKE) --no-print-directory all $(B)/bench_run $(B)/bench_render $(MPI_BIN)
 	@sh tests/bench.sh
 
 # Sanitizer run of the whole suite in a separate build tree.  Mesa's own

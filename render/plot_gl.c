@@ -42,6 +42,7 @@ static const unsigned char C_TEXT[3] = { 0x20, 0x20, 0x20 },
                            C_WHITE[3] = { 255, 255, 255 };
 /* trace widths [px] */
 static const float W_CURRENT = 1.6f, W_HELD = 1.4f;
+static const double R_MARK = 3.5;          /* radius of a point's dot [px] */
 /* dash patterns (on, off, on, off px; square caps add a width) of held sets */
 static const float DASH[][4] = { { 6, 5, 6, 5 }, { 1, 4, 1, 4 }, { 8, 4, 1, 4 },
                                  { 3, 5, 3, 5 }, { 12, 5, 12, 5 } };
@@ -84,7 +85,7 @@ void rnd_series_rgb(const RPlot *p, int k, unsigned char rgb[3], int *dashed)
 
 /*---- Ticks ----*/
 
-static void make_ticks(double lo, double hi, int target, RTicks *T)
+void rnd_ticks(double lo, double hi, int target, RTicks *T)
 {
     memset(T, 0, sizeof *T);
     if (target < 2)
@@ -273,6 +274,15 @@ static int layout(const RScope *sc, RFont *f, RLayout *L, char *err, size_t errl
         double d = t0 != 0 ? fabs(t0) * 0.05 : 0.5;
         t0 -= d;
         t1 += d;
+    } else if (isnan(sc->t0) && isnan(sc->t1)) {
+        /* dots at the ends of the data are drawn whole */
+        int marks = 0;
+        for (int p = 0; p < np; p++)
+            for (int k = 0; k < sc->plots[p].n; k++)
+                marks |= sc->plots[p].s[k].marks;
+        double d = marks ? 0.02 * (t1 - t0) : 0;
+        t0 -= d;
+        t1 += d;
     }
     L->t0 = t0;
     L->t1 = t1;
@@ -333,7 +343,7 @@ static int layout(const RScope *sc, RFont *f, RLayout *L, char *err, size_t errl
                    pl->ylabel ? pl->ylabel : "", b->ymin, b->ymax);
             return -1;
         }
-        make_ticks(b->ymin, b->ymax, ph / 45, &b->yt);
+        rnd_ticks(b->ymin, b->ymax, ph / 45, &b->yt);
         for (int k = 0; k < b->yt.n; k++) {
             char buf[48];
             rnd_tick_text(&b->yt, b->yt.v[k], buf, sizeof buf);
@@ -350,14 +360,14 @@ static int layout(const RScope *sc, RFont *f, RLayout *L, char *err, size_t errl
                "wide)", W, H, left + right + MIN_PLOT_W);
         return -1;
     }
-    make_ticks(t0, t1, pw / 100, &L->xt);
+    rnd_ticks(t0, t1, pw / 100, &L->xt);
     if (L->xt.n > 0) {
         char buf[48];
         rnd_tick_text(&L->xt, L->xt.v[L->xt.n - 1], buf, sizeof buf);
         int half = rf_width(f, PX_TICK, buf) / 2 + 4;
         if (half > right && pw - (half - right) >= MIN_PLOT_W) {
             pw -= half - right;
-            make_ticks(t0, t1, pw / 100, &L->xt);
+            rnd_ticks(t0, t1, pw / 100, &L->xt);
         }
     }
     for (int p = 0; p < np; p++) {
@@ -927,10 +937,15 @@ static int gl_scene(const Scene *S)
                 int dashed;
                 rnd_series_rgb(pl, k, c, &dashed);
                 const Poly *P = &S->poly[S->first[p] + k];
-                if (dashed)
+                if (s->marks == 2)
+                    ;                             /* dots only */
+                else if (dashed)
                     b_dashed(&B, P, DASH[(s->set - 1) % NDASH], c, W_HELD);
                 else
                     b_poly(&B, P, c, W_CURRENT);
+                for (size_t i = 0; s->marks && i < s->n; i++)
+                    if (isfinite(s->y[i]) && s->t[i] >= L->t0 && s->t[i] <= L->t1)
+                        b_disc(&B, rnd_x(L, s->t[i]), rnd_y(L, p, s->y[i]), R_MARK, c);
             }
         glScissor(a.x0, H - a.y1, a.x1 - a.x0, a.y1 - a.y0);
         b_draw(&B);
@@ -1109,7 +1124,7 @@ done:
 /*---- Text ----*/
 
 /* s shortened with an ellipsis to at most w px. */
-static void fit_text(RFont *f, int px, const char *s, int w, char *out, size_t n)
+void rnd_fit_text(RFont *f, int px, const char *s, int w, char *out, size_t n)
 {
     snprintf(out, n, "%s", s);
     if (rf_width(f, px, out) <= w)
@@ -1136,7 +1151,7 @@ static void text_pass(const Scene *S, RFont *f, RImg *im)
     int cx = (top.x0 + top.x1) / 2;
     char buf[512];
     if (sc->title) {
-        fit_text(f, PX_TITLE, sc->title, L->width - 20, buf, sizeof buf);
+        rnd_fit_text(f, PX_TITLE, sc->title, L->width - 20, buf, sizeof buf);
         int w = rf_width(f, PX_TITLE, buf), base = 26;
         rf_draw(f, im, PX_TITLE, cx - w / 2, base, buf, C_TEXT, 0);
     }
@@ -1182,7 +1197,7 @@ static void text_pass(const Scene *S, RFont *f, RImg *im)
         }
         if (pl->ylabel && *pl->ylabel) {
             int h = b->area.y1 - b->area.y0;
-            fit_text(f, PX_LABEL, pl->ylabel, h, buf, sizeof buf);
+            rnd_fit_text(f, PX_LABEL, pl->ylabel, h, buf, sizeof buf);
             int w = rf_width(f, PX_LABEL, buf);
             rf_draw(f, im, PX_LABEL, 12 + rf_ascent(f, PX_LABEL),
                     (b->area.y0 + b->area.y1) / 2 + w / 2,
@@ -1231,7 +1246,7 @@ static void text_pass(const Scene *S, RFont *f, RImg *im)
         int w = rf_width(f, PX_TICK, buf);
         rf_draw(f, im, PX_TICK, (int)floor(x) - w / 2 + 1, base_x, buf, C_TEXT, 0);
     }
-    const char *xl = "Time [s]";
+    const char *xl = sc->xlabel ? sc->xlabel : "Time [s]";
     int w = rf_width(f, PX_LABEL, xl);
     rf_draw(f, im, PX_LABEL, (bot.x0 + bot.x1) / 2 - w / 2, L->height - 10, xl, C_TEXT, 0);
 }
@@ -1353,7 +1368,7 @@ int rnd_draw(const RScope *sc, RImg *im, RLayout *Lout, char *err, size_t errlen
     /* the title's box, for tests: where its text was put */
     if (sc->title) {
         char buf[512];
-        fit_text(f, PX_TITLE, sc->title, L.width - 20, buf, sizeof buf);
+        rnd_fit_text(f, PX_TITLE, sc->title, L.width - 20, buf, sizeof buf);
         int w = rf_width(f, PX_TITLE, buf), cx = (L.box[0].area.x0 + L.box[0].area.x1) / 2;
         L.title = (RRect){ cx - w / 2, 26 - rf_ascent(f, PX_TITLE), cx - w / 2 + w,
                            26 + rf_descent(f, PX_TITLE) };

@@ -14,6 +14,7 @@ typedef struct RSeries {
     int           color;  /* index into the palette for traces of the current run */
     const double *t, *y;  /* n points, t non-decreasing (equal t = a jump)     */
     size_t        n;
+    int           marks;  /* 0 a line; 1 a line with a dot at every point; 2 dots */
 } RSeries;
 
 typedef struct RPlot {
@@ -29,10 +30,29 @@ typedef struct RScope {
     double       t0, t1;         /* time window; NAN = the data's extent      */
     int          n_cursors;      /* 0..2 */
     double       cursor[2];
+    const char  *xlabel;         /* the x axis; NULL = "Time [s]"              */
 } RScope;
 
 /* Draw the scope and write a PNG at path atomically.  0 or -1 with err. */
 int rnd_scope_png(const RScope *sc, const char *path, char *err, size_t errlen);
 typedef int (*rnd_scope_png_fn)(const RScope *, const char *, char *, size_t);
+
+/* Heat maps over a grid of two parameters (flange sweep), stacked, one per
+ * map, each with its colour scale; a cell without a value (NAN) is grey and
+ * crossed.  Cells are equally wide whatever the values, which label them. */
+typedef struct RHeat {
+    const char   *title;
+    const char   *xlabel, *ylabel;
+    int           nx, ny;
+    const double *xv, *yv;       /* the values of the columns and rows         */
+    int           n_maps;
+    const char *const *label;    /* per map: what its colour shows             */
+    const double *const *z;      /* per map: z[j * nx + i] at (xv[i], yv[j])   */
+    int           width, height; /* pixels; 0 = default                        */
+} RHeat;
+
+/* Draw the maps and write a PNG at path atomically.  0 or -1 with err. */
+int rnd_heat_png(const RHeat *h, const char *path, char *err, size_t errlen);
+typedef int (*rnd_heat_png_fn)(const RHeat *, const char *, char *, size_t);
 
 #endif

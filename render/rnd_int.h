@@ -67,6 +67,11 @@ typedef struct RLayout {
     RRect  title;             /* bounding box of the title text */
 } RLayout;
 
+/* Ticks at 1-2-5 steps, about `target` of them, over [lo, hi]. */
+void   rnd_ticks(double lo, double hi, int target, RTicks *T);
+/* s shortened with an ellipsis to at most w px. */
+void   rnd_fit_text(RFont *f, int px, const char *s, int w, char *out, size_t n);
+
 /* Draw sc into a fresh image (free im->px); with L != NULL also return the
  * layout (free with rnd_layout_free).  0 or -1 with err. */
 int    rnd_draw(const RScope *sc, RImg *im, RLayout *L, char *err, size_t errlen);
@@ -78,6 +83,34 @@ double rnd_y(const RLayout *L, int p, double v);
 void   rnd_series_rgb(const RPlot *p, int k, unsigned char rgb[3], int *dashed);
 /* Text of tick value v as drawn. */
 void   rnd_tick_text(const RTicks *t, double v, char *buf, size_t n);
+
+/*---- heat.c: heat maps of two-parameter sweeps ----*/
+
+typedef struct RHeatMap {
+    RRect  area;              /* the cells; row 0 of the grid at the bottom  */
+    RRect  bar;               /* the colour scale                            */
+    double lo, hi;            /* the values at its ends                      */
+    RTicks ticks;
+} RHeatMap;
+
+typedef struct RHeatLayout {
+    int       width, height;
+    int       n_maps;
+    RHeatMap *maps;
+} RHeatLayout;
+
+/* The colour of u in [0, 1] (clamped) on the ramp. */
+void   rnd_heat_rgb(double u, unsigned char rgb[3]);
+/* The range a map's colours span: its finite values', widened when they are
+ * all equal (or none). */
+void   rnd_heat_range(const double *z, int n, double *lo, double *hi);
+int    rnd_heat_layout(const RHeat *h, RFont *f, RHeatLayout *L, char *err, size_t errlen);
+void   rnd_heat_layout_free(RHeatLayout *L);
+/* The pixels of cell (i, j) of map m. */
+RRect  rnd_heat_cell(const RHeat *h, const RHeatLayout *L, int m, int i, int j);
+/* Draw h into a fresh image (free im->px); with L != NULL also return the
+ * layout.  0 or -1 with err. */
+int    rnd_heat_draw(const RHeat *h, RImg *im, RHeatLayout *L, char *err, size_t errlen);
 
 #pragma GCC visibility pop
 

@@ -6,6 +6,7 @@
  *   flange blocks [NAME]           the block library
  *   flange measure CSV TRACE OPT   data cursors on a result
  *   flange holds DIR               held traces
+ *   flange sweep MODEL [options]   many runs: parameter sweeps, Monte Carlo
  * Exit codes: 0 success, 1 model or run error, 2 usage error.
  * SPDX-License-Identifier: MIT */
 #include <math.h>
@@ -18,6 +19,7 @@
 #include "model.h"
 #include "output.h"
 #include "registry.h"
+#include "sweep.h"
 
 #define FLANGE_VERSION "0.1.0"
 
@@ -31,6 +33,7 @@ static const char usage_main[] =
     "  blocks [NAME]  list the block library, or describe one block\n"
     "  measure CSV TRACE OPTION   read values off a result (cursors, period, FFT)\n"
     "  holds DIR      list or remove held traces in an output folder\n"
+    "  sweep MODEL    run a model for many parameter values (grids, random cases)\n"
     "\n"
     "`flange COMMAND --help` describes each command; `flange --version`.\n";
 
@@ -385,7 +388,10 @@ int main(int argc, char **argv)
         return cmd_measure(argc - 2, argv + 2);
     if (strcmp(cmd, "holds") == 0)
         return cmd_holds(argc - 2, argv + 2);
-    static const char *const cmds[] = { "run", "check", "set", "blocks", "measure", "holds", "help" };
+    if (strcmp(cmd, "sweep") == 0)
+        return cmd_sweep(argc - 2, argv + 2);
+    static const char *const cmds[] = { "run", "check", "set", "blocks", "measure", "holds", "sweep",
+                                        "help" };
     const char *near = diag_nearest(cmd, cmds, (int)(sizeof cmds / sizeof *cmds));
     fprintf(stderr, "flange: unknown command '%s'%s%s%s\n\n%s", cmd, DIAG_DYM(near), usage_main);
     return 2;

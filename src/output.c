@@ -244,9 +244,10 @@ static void print_cursors(const Built *b, const ScopeRec *s, const OutOpts *o)
 
 /*---- The renderer ----*/
 
-/* Open libflange-render.so once per call; it stays loaded (Mesa does not
- * support being unloaded and reloaded in one process). */
-static rnd_scope_png_fn load_renderer(DiagList *d)
+/* Open libflange-render.so (dlopen keeps one handle however often it is
+ * called); it stays loaded (Mesa does not support being unloaded and
+ * reloaded in one process). */
+void *out_renderer_sym(const char *name, DiagList *d)
 {
     char path[PATH_MAX + 32];
     const char *env = getenv("FLANGE_RENDER");
@@ -272,13 +273,18 @@ static rnd_scope_png_fn load_renderer(DiagList *d)
         diag_hint(d, "build it with `make`, point FLANGE_RENDER at it, or run with --no-png");
         return NULL;
     }
-    rnd_scope_png_fn fn;
-    void *sym = dlsym(h, "rnd_scope_png");
-    memcpy(&fn, &sym, sizeof fn);              /* object to function pointer */
-    if (!sym) {
+    void *sym = dlsym(h, name);
+    if (!sym)
         diag_err(d, path, 0, 0, "not the flange renderer: %s", dlerror());
-        return NULL;
-    }
+    return sym;
+}
+
+static rnd_scope_png_fn load_renderer(DiagList *d)
+{
+    rnd_scope_png_fn fn = NULL;
+    void *sym = out_renderer_sym("rnd_scope_png", d);
+    if (sym)
+        memcpy(&fn, &sym, sizeof fn);              /* object to function pointer */
     return fn;
 }
 

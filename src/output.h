@@ -24,6 +24,10 @@ typedef struct OutOpts {
  * is loaded only when o->png is set. */
 int out_write(const ScopeRec *s, int n, const char *dir, const OutOpts *o, DiagList *d);
 
+/* A function of the renderer (libflange-render.so next to the executable,
+ * or $FLANGE_RENDER), loaded on first use; NULL after reporting to d. */
+void *out_renderer_sym(const char *name, DiagList *d);
+
 /* The subcommands; argv[0] is the first argument after the command name.
  * Exit codes: 0 done, 1 data error, 2 usage error. */
 int cmd_measure(int argc, char **argv);  /* flange measure CSV TRACE OPTION... */
