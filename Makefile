@@ -66,7 +66,7 @@ mpi:
 $(B)/libflange-render.so: $(RENDER_O)
 	$(CC) $(LDFLAGS) -shared -o $@ $^ $(RENDER_LIBS)
 
-$(B)/src/%.o: src/%.c $(wildcard src/*.h blocks/block.h)
+$(B)/src/%.o: src/%.c $(wildcard src/*.h blocks/block.h render/render.h)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -c -o $@ $<
 $(B)/blocks/%.o: blocks/%.c $(wildcard src/*.h blocks/*.h)

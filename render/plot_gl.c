@@ -242,7 +242,8 @@ void rnd_layout_free(RLayout *L)
     }
 }
 
-static int layout(const RScope *sc, RFont *f, RLayout *L, char *err, size_t errlen)
+static int layout(const RScope *sc, const RStyle *st, RFont *f, RLayout *L, char *err,
+                  size_t errlen)
 {
     memset(L, 0, sizeof *L);
     int np = sc->n_plots;
@@ -274,13 +275,8 @@ static int layout(const RScope *sc, RFont *f, RLayout *L, char *err, size_t errl
         double d = t0 != 0 ? fabs(t0) * 0.05 : 0.5;
         t0 -= d;
         t1 += d;
-    } else if (isnan(sc->t0) && isnan(sc->t1)) {
-        /* dots at the ends of the data are drawn whole */
-        int marks = 0;
-        for (int p = 0; p < np; p++)
-            for (int k = 0; k < sc->plots[p].n; k++)
-                marks |= sc->plots[p].s[k].marks;
-        double d = marks ? 0.02 * (t1 - t0) : 0;
+    } else if (st && st->marks && isnan(sc->t0) && isnan(sc->t1)) {
+        double d = 0.02 * (t1 - t0);       /* dots at the ends are drawn whole */
         t0 -= d;
         t1 += d;
     }
@@ -879,6 +875,7 @@ static void b_free(Batch *B)
 
 typedef struct Scene {
     const RScope *sc;
+    const RStyle *st;          /* NULL: a scope's */
     const RLayout *L;
     Poly *poly;                /* per series, all plots in order */
     int *first;                /* per plot: index of its first series in poly */
@@ -937,13 +934,14 @@ static int gl_scene(const Scene *S)
                 int dashed;
                 rnd_series_rgb(pl, k, c, &dashed);
                 const Poly *P = &S->poly[S->first[p] + k];
-                if (s->marks == 2)
+                int marks = S->st ? S->st->marks : 0;
+                if (marks == 2)
                     ;                             /* dots only */
                 else if (dashed)
                     b_dashed(&B, P, DASH[(s->set - 1) % NDASH], c, W_HELD);
                 else
                     b_poly(&B, P, c, W_CURRENT);
-                for (size_t i = 0; s->marks && i < s->n; i++)
+                for (size_t i = 0; marks && i < s->n; i++)
                     if (isfinite(s->y[i]) && s->t[i] >= L->t0 && s->t[i] <= L->t1)
                         b_disc(&B, rnd_x(L, s->t[i]), rnd_y(L, p, s->y[i]), R_MARK, c);
             }
@@ -1246,7 +1244,7 @@ static void text_pass(const Scene *S, RFont *f, RImg *im)
         int w = rf_width(f, PX_TICK, buf);
         rf_draw(f, im, PX_TICK, (int)floor(x) - w / 2 + 1, base_x, buf, C_TEXT, 0);
     }
-    const char *xl = sc->xlabel ? sc->xlabel : "Time [s]";
+    const char *xl = S->st && S->st->xlabel ? S->st->xlabel : "Time [s]";
     int w = rf_width(f, PX_LABEL, xl);
     rf_draw(f, im, PX_LABEL, (bot.x0 + bot.x1) / 2 - w / 2, L->height - 10, xl, C_TEXT, 0);
 }
@@ -1332,14 +1330,20 @@ static int decorate(const Scene *S, RFont *f, RLayout *L)
 
 int rnd_draw(const RScope *sc, RImg *im, RLayout *Lout, char *err, size_t errlen)
 {
+    return rnd_draw_styled(sc, NULL, im, Lout, err, errlen);
+}
+
+int rnd_draw_styled(const RScope *sc, const RStyle *st, RImg *im, RLayout *Lout, char *err,
+                    size_t errlen)
+{
     memset(im, 0, sizeof *im);
     RFont *f = rf_open(err, errlen);
     if (!f)
         return -1;
     RLayout L;
-    Scene S = { sc, &L, NULL, NULL, NULL };
+    Scene S = { sc, st, &L, NULL, NULL, NULL };
     int rc = -1, n_ser = 0;
-    if (layout(sc, f, &L, err, errlen) != 0)
+    if (layout(sc, st, f, &L, err, errlen) != 0)
         goto done;
     S.first = calloc((size_t)sc->n_plots, sizeof *S.first);
     S.deco = calloc((size_t)sc->n_plots, sizeof *S.deco);
@@ -1391,15 +1395,21 @@ done:
 }
 
 __attribute__((visibility("default")))
-int rnd_scope_png(const RScope *sc, const char *path, char *err, size_t errlen)
+int rnd_plot_png(const RScope *sc, const RStyle *st, const char *path, char *err, size_t errlen)
 {
     RImg im;
     char msg[512];
-    if (rnd_draw(sc, &im, NULL, msg, sizeof msg) != 0) {
+    if (rnd_draw_styled(sc, st, &im, NULL, msg, sizeof msg) != 0) {
         snprintf(err, errlen, "%s: %s", path, msg);
         return -1;
     }
     int rc = rnd_png_write(path, &im, err, errlen);
     free(im.px);
     return rc;
+}
+
+__attribute__((visibility("default")))
+int rnd_scope_png(const RScope *sc, const char *path, char *err, size_t errlen)
+{
+    return rnd_plot_png(sc, NULL, path, err, errlen);
 }

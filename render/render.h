@@ -14,7 +14,6 @@ typedef struct RSeries {
     int           color;  /* index into the palette for traces of the current run */
     const double *t, *y;  /* n points, t non-decreasing (equal t = a jump)     */
     size_t        n;
-    int           marks;  /* 0 a line; 1 a line with a dot at every point; 2 dots */
 } RSeries;
 
 typedef struct RPlot {
@@ -30,12 +29,22 @@ typedef struct RScope {
     double       t0, t1;         /* time window; NAN = the data's extent      */
     int          n_cursors;      /* 0..2 */
     double       cursor[2];
-    const char  *xlabel;         /* the x axis; NULL = "Time [s]"              */
 } RScope;
 
 /* Draw the scope and write a PNG at path atomically.  0 or -1 with err. */
 int rnd_scope_png(const RScope *sc, const char *path, char *err, size_t errlen);
 typedef int (*rnd_scope_png_fn)(const RScope *, const char *, char *, size_t);
+
+/* A scope-like picture whose x axis is not time (flange sweep: measures
+ * against a parameter): the x label, and how the points are drawn. */
+typedef struct RStyle {
+    const char *xlabel;          /* NULL = "Time [s]"                          */
+    int         marks;           /* 0 lines; 1 lines and a dot at every point; 2 dots */
+} RStyle;
+
+/* rnd_scope_png in a style (NULL = the scopes'). */
+int rnd_plot_png(const RScope *sc, const RStyle *st, const char *path, char *err, size_t errlen);
+typedef int (*rnd_plot_png_fn)(const RScope *, const RStyle *, const char *, char *, size_t);
 
 /* Heat maps over a grid of two parameters (flange sweep), stacked, one per
  * map, each with its colour scale; a cell without a value (NAN) is grey and

@@ -75,6 +75,9 @@ void   rnd_fit_text(RFont *f, int px, const char *s, int w, char *out, size_t n)
 /* Draw sc into a fresh image (free im->px); with L != NULL also return the
  * layout (free with rnd_layout_free).  0 or -1 with err. */
 int    rnd_draw(const RScope *sc, RImg *im, RLayout *L, char *err, size_t errlen);
+/* The same in a style (NULL = the scopes'). */
+int    rnd_draw_styled(const RScope *sc, const RStyle *st, RImg *im, RLayout *L, char *err,
+                       size_t errlen);
 void   rnd_layout_free(RLayout *L);
 /* Pixel coordinates (continuous, top-down) of time t and of value v in plot p. */
 double rnd_x(const RLayout *L, double t);

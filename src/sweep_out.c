@@ -760,8 +760,8 @@ static int by_x(const void *a, const void *b)
 static int line_picture(json_t *meta, const SwTable *t, const Cells *c, int points_only,
                         const char *path, DiagList *d)
 {
-    rnd_scope_png_fn draw;
-    if (rnd_sym("rnd_scope_png", &draw, sizeof draw, d) != 0)
+    rnd_plot_png_fn draw;
+    if (rnd_sym("rnd_plot_png", &draw, sizeof draw, d) != 0)
         return -1;
     Order *o = malloc(((size_t)c->n + 1) * sizeof *o);
     double *x = malloc(((size_t)c->n + 1) * sizeof *x);
@@ -786,17 +786,16 @@ static int line_picture(json_t *meta, const SwTable *t, const Cells *c, int poin
         for (long i = 0; i < n; i++)
             yq[i] = c->m[o[i].k * c->nm + q];
         measure_label(t->head[1 + c->nv + q], lab[q], sizeof lab[q]);
-        se[q] = (RSeries){ .name = lab[q], .t = x, .y = yq, .n = (size_t)n,
-                           .marks = points_only ? 2 : 1 };
+        se[q] = (RSeries){ .name = lab[q], .t = x, .y = yq, .n = (size_t)n };
         pl[q] = (RPlot){ .ylabel = lab[q], .ymin = NAN, .ymax = NAN, .n = 1, .s = &se[q] };
     }
     const char *name = json_string_value(json_object_get(meta, "name"));
     char title[1024];
     snprintf(title, sizeof title, "sweep of %s \u2014 %s", t->head[1], name ? name : "");
-    RScope sc = { .title = title, .n_plots = c->nm, .plots = pl, .t0 = NAN, .t1 = NAN,
-                  .xlabel = t->head[1] };
+    RScope sc = { .title = title, .n_plots = c->nm, .plots = pl, .t0 = NAN, .t1 = NAN };
+    RStyle st = { .xlabel = t->head[1], .marks = points_only ? 2 : 1 };
     char err[1024];
-    rc = draw(&sc, path, err, sizeof err);
+    rc = draw(&sc, &st, path, err, sizeof err);
     if (rc != 0)
         out_report(d, 0, err);
 done:

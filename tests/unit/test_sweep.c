@@ -665,12 +665,13 @@ static void test_heat(void)
 static void test_dots(void)
 {
     double x[3] = { 0, 1, 2 }, y[3] = { 0, 1, 0 };
-    RSeries s = { .name = "m", .t = x, .y = y, .n = 3, .marks = 2 };
+    RSeries s = { .name = "m", .t = x, .y = y, .n = 3 };
     RPlot p = { .ylabel = "m", .ymin = NAN, .ymax = NAN, .n = 1, .s = &s };
-    RScope sc = { .title = "sweep", .n_plots = 1, .plots = &p, .t0 = NAN, .t1 = NAN, .xlabel = "b" };
+    RScope sc = { .title = "sweep", .n_plots = 1, .plots = &p, .t0 = NAN, .t1 = NAN };
+    RStyle st = { .xlabel = "b", .marks = 2 };
     RImg im;
     RLayout L;
-    CHECK(rnd_draw(&sc, &im, &L, err, sizeof err) == 0);
+    CHECK(rnd_draw_styled(&sc, &st, &im, &L, err, sizeof err) == 0);
     unsigned char c[3];
     rnd_series_rgb(&p, 0, c, NULL);
     int dots = 1;
@@ -684,8 +685,8 @@ static void test_dots(void)
     CHECK(!near_rgb(pix(&im, mx, my), c));
     free(im.px);
     rnd_layout_free(&L);
-    s.marks = 1;                                    /* a line and dots */
-    CHECK(rnd_draw(&sc, &im, &L, err, sizeof err) == 0);
+    st.marks = 1;                                   /* a line and dots */
+    CHECK(rnd_draw_styled(&sc, &st, &im, &L, err, sizeof err) == 0);
     mx = (int)rnd_x(&L, 0.5);
     my = (int)rnd_y(&L, 0, 0.5);
     int line = 0;
