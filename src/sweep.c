@@ -773,6 +773,25 @@ static int drain(Coord *c, int w)
     return 0;
 }
 
+/* Worker w died (or spoke nonsense): its case is recorded as failed, the
+ * others it held go to the rest, and a new worker takes its place while
+ * cases remain.  0, or -1 when no process can be started. */
+static int replace_worker(Coord *c, int w)
+{
+    Local *L = c->ctx;
+    char why[256];
+    kill(L->pid[w], SIGKILL);
+    reap(c, w, why, sizeof why);
+    worker_lost(c, w, why);
+    if (!have_next(c) || interrupted)
+        return 0;
+    if (spawn(c, w) != 0) {
+        fprintf(stderr, "flange: error: cannot start a worker process: %s\n", strerror(errno));
+        return -1;
+    }
+    return 0;
+}
+
 static int run_local(Coord *c, int jobs)
 {
     Local L = { 0 };
@@ -796,33 +815,21 @@ static int run_local(Coord *c, int jobs)
         }
     char why[256];
     while (rc == 0 && !interrupted && c->n_run < c->n_todo && !c->write_failed) {
-        for (int w = 0; w < jobs; w++)
-            if (L.pid[w] > 0 && fill(c, w) != 0) {
-                reap(c, w, why, sizeof why);
-                worker_lost(c, w, why);
-            }
+        for (int w = 0; w < jobs && rc == 0; w++)
+            if (L.pid[w] > 0 && fill(c, w) != 0)
+                rc = replace_worker(c, w);
         int np = 0;
         for (int w = 0; w < jobs; w++)
             if (L.pid[w] > 0)
                 pf[np++] = (struct pollfd){ .fd = L.from[w], .events = POLLIN };
-        if (np == 0 && have_next(c)) {
-            for (int w = 0; w < jobs; w++)
-                if (spawn(c, w) != 0)
-                    rc = -1;
-            continue;
-        }
-        int pr = poll(pf, (nfds_t)np, 100);
+        int pr = np ? poll(pf, (nfds_t)np, 100) : 0;
         if (pr < 0 && errno != EINTR)
             rc = -1;
-        for (int w = 0, i = 0; pr > 0 && w < jobs; w++) {
+        for (int w = 0, i = 0; pr > 0 && w < jobs && rc == 0; w++) {
             if (L.pid[w] <= 0)
                 continue;
-            if (pf[i++].revents && drain(c, w) != 0) {
-                reap(c, w, why, sizeof why);
-                worker_lost(c, w, why);
-                if (have_next(c) && !interrupted && spawn(c, w) != 0)
-                    rc = -1;
-            }
+            if (pf[i++].revents && drain(c, w) != 0)
+                rc = replace_worker(c, w);
         }
         tick(c, 0);
     }
@@ -943,7 +950,13 @@ static int definition_file(const Coord *c, int resume, DiagList *d)
     }
     int rc = 0;
     FILE *f = resume ? fopen(path, "r") : NULL;
-    if (f) {
+    if (resume && !f && access(c->path, F_OK) == 0) {
+        /* a table without its definition: its --set, --stop or measures
+         * cannot be compared, so its rows cannot be trusted */
+        diag_err(d, path, 0, 0, "--resume: missing, so %s cannot be told to be this sweep's", c->path);
+        diag_hint(d, "run without --resume to start afresh");
+        rc = -1;
+    } else if (f) {
         char *old = NULL;
         size_t cap = 0;
         ssize_t n = getdelim(&old, &cap, 0, f);

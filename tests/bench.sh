@@ -42,3 +42,33 @@ $F run models/mechanical_domain_2.json -o build/bench/m2 --no-png | tail -n 1
 if [ -x build/bench_render ]; then
     build/bench_render
 fi
+
+# flange sweep: 40 cases of the vehicle model on one and two worker
+# processes and on MPI ranks; the speed-up of -j 2, and what a case costs
+# beyond its simulation (reading, compiling, measuring, handing out and
+# filing; the process's start and end shared out): (wall - sum of the
+# cases' sim_run) / 40, the sum as the sweep prints it (median of 5 runs).
+sweep() { build/bench_run "$N" $F sweep models/mechanical_domain_2.json --vary "Backlash.b=linspace(0,0.012,40)" \
+              --measure "Scope:Vehicle speed [mph]:final" --no-png -q -o build/bench/sweep -j "$1"; }
+sim_ms() { for i in 1 2 3 4 5; do $F sweep models/mechanical_domain_2.json --vary "Backlash.b=linspace(0,0.012,40)" \
+              --measure "Scope:Vehicle speed [mph]:final" --no-png -o build/bench/sweep -j 1 \
+              | sed -n 's/.*(simulating \([0-9.]*\) ms).*/\1/p'; done | sort -n | sed -n 3p; }
+j1=$(sweep 1); j2=$(sweep 2); s1=$(sim_ms)
+w1=${j1%% *}; w2=${j2%% *}
+printf '%-58s %22s %10s\n' "sweep, 40 cases of mechanical_domain_2, -j 1" "$(echo "$j1" | awk '{ printf "%s (cpu %s)", $1, $4 }')" "-"
+printf '%-58s %22s %10s\n' "sweep, 40 cases of mechanical_domain_2, -j 2" "$(echo "$j2" | awk '{ printf "%s (cpu %s)", $1, $4 }')" "-"
+printf '%-58s %22s %10s\n' "  speed-up of -j 2" "$(awk -v a="$w1" -v b="$w2" 'BEGIN { printf "%.2fx", a / b }')" ">= 1.8x"
+printf '%-58s %22s %10s\n' "  per case beyond its simulation (-j 1; sim $s1 ms in all)" \
+    "$(awk -v a="$w1" -v s="$s1" 'BEGIN { printf "%.3f", (a - s) / 40 }')" "< 1"
+MPIRUN=$(command -v mpirun)
+if [ -x build/flange-mpi ] && [ -n "$MPIRUN" ]; then
+    [ "$(id -u)" = 0 ] && export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+    for n in 2 3; do
+        r=$(build/bench_run 5 "$MPIRUN" --oversubscribe -n $n build/flange-mpi sweep models/mechanical_domain_2.json \
+            --vary "Backlash.b=linspace(0,0.012,40)" --measure "Scope:Vehicle speed [mph]:final" --no-png -q -o build/bench/sweep)
+        printf '%-58s %22s %10s\n' "sweep, 40 cases, mpirun -n $n ($((n - 1)) rank$([ $n -gt 2 ] && echo s) running cases)" \
+            "$(echo "$r" | awk '{ printf "%s (cpu %s)", $1, $4 }')" "-"
+    done
+    printf '%-58s %22s %10s\n' "  (an empty mpirun -n 2, for scale)" \
+        "$(build/bench_run 5 "$MPIRUN" --oversubscribe -n 2 /bin/true | awk '{ printf "%s (cpu %s)", $1, $4 }')" "-"
+fi

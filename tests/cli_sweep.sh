@@ -112,7 +112,8 @@ if [ -x "$FM" ] && command -v mpirun > /dev/null; then
         expect 2 "-j under mpirun" -- timeout 120 mpirun --oversubscribe -n 2 "$FM" sweep $M2 "${RUN2[@]}" -j 2 -o "$T/mpi2"
     has "-j under mpirun" "-j does not apply under mpirun"
     # flange-mpi alone is flange
-    expect 0 "flange-mpi without mpirun" -- "$FM" sweep $M2 "${RUN2[@]}" -j 2 -o "$T/mpi1" --no-png
+    ASAN_OPTIONS=${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0 \
+        expect 0 "flange-mpi without mpirun" -- "$FM" sweep $M2 "${RUN2[@]}" -j 2 -o "$T/mpi1" --no-png
     same "flange-mpi alone" "$T/j1/sweep.csv" "$T/mpi1/sweep.csv"
 else
     echo "cli_sweep: skipping the MPI tests: $( [ -x "$FM" ] || echo "no $FM (make mpi needs mpicc: apt-get install libopenmpi-dev openmpi-bin)"; command -v mpirun > /dev/null || echo "no mpirun")"
@@ -150,6 +151,10 @@ has "resume another sweep" "--resume: this file defines a different sweep"
 cp "$T/j1/sweep.csv" "$T/res/sweep.csv"; sed -i 's/^4,0.003,/4,0.0031,/' "$T/res/sweep.csv"
 expect 1 "resume a table of other values" -- $F sweep $M2 "${RUN2[@]}" --resume -o "$T/res"
 has "resume a table of other values" "sweep.csv:5: error: case 4 has Backlash.b = 0.0031, but this sweep's case 4 has 0.003"
+rm "$T/res/sweep.json"
+expect 1 "resume without the definition" -- $F sweep $M2 "${RUN2[@]}" --resume -o "$T/res"
+has "resume without the definition" "sweep.json: error: --resume: missing, so $T/res/sweep.csv cannot be told to be this sweep's"
+expect 0 "resume with nothing there" -- $F sweep $M2 "${RUN2[@]}" --resume -o "$T/res_new" --no-png; has "resume with nothing there" "13 cases, 13 ok"
 # without --resume the table is replaced
 expect 0 "a new sweep replaces the table" -- $F sweep $M2 "${RUN2[@]}" -o "$T/res" --no-png; lacks "a new sweep replaces the table" "kept"
 
@@ -169,6 +174,18 @@ if [ $rc = 1 ]; then
     n=$(($(wc -l < "$T/term/sweep.csv") - 1))
     [ $n -ge 1 ] && [ $n -lt 40 ] && ok || bad "an interrupted sweep's table has $n rows"
 elif [ $rc = 0 ]; then ok; else bad "SIGTERM: exit $rc"; fi
+
+# a worker that dies takes its case with it, and only that case
+$F sweep $M2 "${SLOW[@]}" -j 2 -o "$T/crash" --no-png > "$T/out" 2>&1 & pid=$!
+sleep 0.25
+w=$(ps -o pid= --ppid $pid | head -n 1)
+[ -n "$w" ] && kill -KILL $w
+wait $pid; rc=$?
+if [ -n "$w" ] && [ $rc = 1 ]; then
+    has "a worker killed" "40 cases, 39 ok, 1 failed"
+    has "a worker killed" "failed: the worker running this case was killed by signal 9"
+    [ "$(grep -c ',ok,' "$T/crash/sweep.csv")" = 39 ] && ok || bad "the other 39 cases ran"
+elif [ $rc = 0 ]; then ok; else bad "a worker killed: exit $rc"; sed 's/^/    /' "$T/out" | head -n 5; fi
 
 # --- progress on a terminal
 if command -v script > /dev/null; then

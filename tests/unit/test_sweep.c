@@ -496,7 +496,7 @@ static void test_messages(void)
 {
     double val[3] = { 1.5, -2, 1e-300 }, back[3];
     char *buf;
-    long k;
+    long k = 0;
     size_t n = sw_case_pack(41, val, 3, &buf);
     CHECK(n > 0 && sw_case_unpack(buf, n, 3, &k, back) == 0);
     CHECK(k == 41 && back[0] == 1.5 && back[1] == -2 && back[2] == 1e-300);
