@@ -5,7 +5,6 @@
  * value is written into it when it fits.
  * SPDX-License-Identifier: MIT */
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -44,15 +43,6 @@ void rnd_heat_rgb(double u, unsigned char rgb[3])
     double f = x - k;
     for (int c = 0; c < 3; c++)
         rgb[c] = (unsigned char)lround(RAMP[k][c] + f * (RAMP[k + 1][c] - RAMP[k][c]));
-}
-
-static void seterr(char *err, size_t n, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-static void seterr(char *err, size_t n, const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, n, fmt, ap);
-    va_end(ap);
 }
 
 static void fill(RImg *im, int x0, int y0, int x1, int y1, const unsigned char c[3])
@@ -127,7 +117,7 @@ int rnd_heat_layout(const RHeat *h, RFont *f, RHeatLayout *L, char *err, size_t 
 {
     memset(L, 0, sizeof *L);
     if (h->n_maps < 1 || h->nx < 1 || h->ny < 1) {
-        seterr(err, errlen, "nothing to draw (%d maps of %d x %d cells)", h->n_maps, h->nx, h->ny);
+        rnd_seterr(err, errlen, "nothing to draw (%d maps of %d x %d cells)", h->n_maps, h->nx, h->ny);
         return -1;
     }
     int n = h->n_maps;
@@ -143,7 +133,7 @@ int rnd_heat_layout(const RHeat *h, RFont *f, RHeatLayout *L, char *err, size_t 
     }
     L->maps = calloc((size_t)n, sizeof *L->maps);
     if (!L->maps) {
-        seterr(err, errlen, "out of memory");
+        rnd_seterr(err, errlen, "out of memory");
         return -1;
     }
     L->n_maps = n;
@@ -161,7 +151,7 @@ int rnd_heat_layout(const RHeat *h, RFont *f, RHeatLayout *L, char *err, size_t 
     int right = BAR_GAP + BAR_W + 7 + bw + 16;
     int mw = L->width - left - right;
     if (mh < MIN_MAP_H || mw < MIN_MAP_W) {
-        seterr(err, errlen, "a %dx%d picture is too small for %d heat map%s", L->width, L->height, n,
+        rnd_seterr(err, errlen, "a %dx%d picture is too small for %d heat map%s", L->width, L->height, n,
                n == 1 ? "" : "s");
         rnd_heat_layout_free(L);
         return -1;
@@ -287,7 +277,7 @@ int rnd_heat_draw(const RHeat *h, RImg *im, RHeatLayout *Lout, char *err, size_t
     im->h = L.height;
     im->px = malloc((size_t)im->w * (size_t)im->h * 3);
     if (!im->px) {
-        seterr(err, errlen, "out of memory for a %dx%d picture", im->w, im->h);
+        rnd_seterr(err, errlen, "out of memory for a %dx%d picture", im->w, im->h);
         rnd_heat_layout_free(&L);
         rf_close(f);
         return -1;

@@ -48,9 +48,7 @@ static const float DASH[][4] = { { 6, 5, 6, 5 }, { 1, 4, 1, 4 }, { 8, 4, 1, 4 },
                                  { 3, 5, 3, 5 }, { 12, 5, 12, 5 } };
 enum { NDASH = sizeof DASH / sizeof DASH[0] };
 
-static void seterr(char *err, size_t n, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-static void seterr(char *err, size_t n, const char *fmt, ...)
+void rnd_seterr(char *err, size_t n, const char *fmt, ...)
 {
     va_list ap;
     va_start(ap, fmt);
@@ -248,7 +246,7 @@ static int layout(const RScope *sc, const RStyle *st, RFont *f, RLayout *L, char
     memset(L, 0, sizeof *L);
     int np = sc->n_plots;
     if (np < 1) {
-        seterr(err, errlen, "the scope has no plots to draw");
+        rnd_seterr(err, errlen, "the scope has no plots to draw");
         return -1;
     }
     /* time window: the request, or the extent of every trace */
@@ -268,7 +266,7 @@ static int layout(const RScope *sc, const RStyle *st, RFont *f, RLayout *L, char
     if (isnan(t1))
         t1 = hi;
     if (!(t0 <= t1) || !isfinite(t0) || !isfinite(t1)) {
-        seterr(err, errlen, "the time window [%g, %g] is empty", t0, t1);
+        rnd_seterr(err, errlen, "the time window [%g, %g] is empty", t0, t1);
         return -1;
     }
     if (t0 == t1) {
@@ -288,7 +286,7 @@ static int layout(const RScope *sc, const RStyle *st, RFont *f, RLayout *L, char
     int H = sc->height > 0 ? sc->height : PLOT_PITCH * np + top;
     int ph = (H - top - BOTTOM - GAP * (np - 1)) / np;
     if (ph < MIN_PLOT_H) {
-        seterr(err, errlen, "a %dx%d picture is too small for %d plot%s (at least %d px high)",
+        rnd_seterr(err, errlen, "a %dx%d picture is too small for %d plot%s (at least %d px high)",
                W, H, np, np == 1 ? "" : "s", top + BOTTOM + GAP * (np - 1) + MIN_PLOT_H * np);
         return -1;
     }
@@ -297,7 +295,7 @@ static int layout(const RScope *sc, const RStyle *st, RFont *f, RLayout *L, char
     L->n_plots = np;
     L->box = calloc((size_t)np, sizeof *L->box);
     if (!L->box) {
-        seterr(err, errlen, "out of memory");
+        rnd_seterr(err, errlen, "out of memory");
         return -1;
     }
     int tick_w = 0;
@@ -324,7 +322,7 @@ static int layout(const RScope *sc, const RStyle *st, RFont *f, RLayout *L, char
         b->ymax = isnan(pl->ymax) ? yhi : pl->ymax;
         if (!(b->ymin < b->ymax)) {
             if (!isnan(pl->ymin) && !isnan(pl->ymax)) {
-                seterr(err, errlen, "plot '%s': ymin %g is not below ymax %g",
+                rnd_seterr(err, errlen, "plot '%s': ymin %g is not below ymax %g",
                        pl->ylabel ? pl->ylabel : "", pl->ymin, pl->ymax);
                 return -1;
             }
@@ -335,7 +333,7 @@ static int layout(const RScope *sc, const RStyle *st, RFont *f, RLayout *L, char
                 b->ymin = b->ymax - (fabs(b->ymax) > 0 ? fabs(b->ymax) : 1);
         }
         if (!isfinite(b->ymin) || !isfinite(b->ymax) || !isfinite(b->ymax - b->ymin)) {
-            seterr(err, errlen, "plot '%s': values too large to draw (range [%g, %g])",
+            rnd_seterr(err, errlen, "plot '%s': values too large to draw (range [%g, %g])",
                    pl->ylabel ? pl->ylabel : "", b->ymin, b->ymax);
             return -1;
         }
@@ -352,7 +350,7 @@ static int layout(const RScope *sc, const RStyle *st, RFont *f, RLayout *L, char
     int right = 24;
     int pw = W - left - right;
     if (pw < MIN_PLOT_W) {
-        seterr(err, errlen, "a %dx%d picture is too narrow for its tick labels (at least %d px "
+        rnd_seterr(err, errlen, "a %dx%d picture is too narrow for its tick labels (at least %d px "
                "wide)", W, H, left + right + MIN_PLOT_W);
         return -1;
     }
@@ -1038,14 +1036,14 @@ static int gl_pass(const Scene *S, RImg *im, char *err, size_t errlen)
     GLuint fb[2] = { 0, 0 }, rb[2] = { 0, 0 };
     unsigned char *rgba = NULL;
     if (load_fns(c, &g) != 0) {
-        seterr(err, errlen, "OpenGL framebuffer objects are not available");
+        rnd_seterr(err, errlen, "OpenGL framebuffer objects are not available");
         goto done;
     }
     GLint max_rb = 0, max_samples = 0;
     glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &max_rb);
     glGetIntegerv(GL_MAX_SAMPLES, &max_samples);
     if (W > max_rb || H > max_rb) {
-        seterr(err, errlen, "a %dx%d picture exceeds OpenGL's limit of %d px", W, H, max_rb);
+        rnd_seterr(err, errlen, "a %dx%d picture exceeds OpenGL's limit of %d px", W, H, max_rb);
         goto done;
     }
     /* 4x multisampling, unless the picture is huge */
@@ -1062,14 +1060,14 @@ static int gl_pass(const Scene *S, RImg *im, char *err, size_t errlen)
         g.RenderbufferStorageMultisample(GL_RENDERBUFFER, k == 0 ? samples : 0, GL_RGBA8, W, H);
         g.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, rb[k]);
         if (g.CheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
-            seterr(err, errlen, "cannot set up a %dx%d framebuffer (%d samples)", W, H,
+            rnd_seterr(err, errlen, "cannot set up a %dx%d framebuffer (%d samples)", W, H,
                    k == 0 ? samples : 0);
             goto done;
         }
     }
     g.BindFramebuffer(GL_FRAMEBUFFER, fb[samples > 0 ? 0 : 1]);
     if (gl_scene(S) != 0) {
-        seterr(err, errlen, "out of memory");
+        rnd_seterr(err, errlen, "out of memory");
         goto done;
     }
     if (samples > 0) {
@@ -1081,14 +1079,14 @@ static int gl_pass(const Scene *S, RImg *im, char *err, size_t errlen)
     rgba = malloc((size_t)W * (size_t)H * 4);
     im->px = malloc((size_t)W * (size_t)H * 3);
     if (!rgba || !im->px) {
-        seterr(err, errlen, "out of memory for a %dx%d picture", W, H);
+        rnd_seterr(err, errlen, "out of memory for a %dx%d picture", W, H);
         goto done;
     }
     glPixelStorei(GL_PACK_ALIGNMENT, 1);
     glReadPixels(0, 0, W, H, GL_RGBA, GL_UNSIGNED_BYTE, rgba);
     GLenum e = glGetError();
     if (e != GL_NO_ERROR) {
-        seterr(err, errlen, "OpenGL error 0x%x while drawing", (unsigned)e);
+        rnd_seterr(err, errlen, "OpenGL error 0x%x while drawing", (unsigned)e);
         goto done;
     }
     /* GL rows are bottom-up */
@@ -1353,17 +1351,17 @@ int rnd_draw_styled(const RScope *sc, const RStyle *st, RImg *im, RLayout *Lout,
     }
     S.poly = calloc((size_t)n_ser + 1, sizeof *S.poly);
     if (!S.first || !S.deco || !S.poly) {
-        seterr(err, errlen, "out of memory");
+        rnd_seterr(err, errlen, "out of memory");
         goto done;
     }
     for (int p = 0; p < sc->n_plots; p++)
         for (int k = 0; k < sc->plots[p].n; k++)
             if (trace_poly(&S.poly[S.first[p] + k], &sc->plots[p].s[k], &L, p) != 0) {
-                seterr(err, errlen, "out of memory");
+                rnd_seterr(err, errlen, "out of memory");
                 goto done;
             }
     if (decorate(&S, f, &L) != 0) {
-        seterr(err, errlen, "out of memory");
+        rnd_seterr(err, errlen, "out of memory");
         goto done;
     }
     if (gl_pass(&S, im, err, errlen) != 0)

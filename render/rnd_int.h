@@ -42,6 +42,9 @@ int rnd_png_write(const char *path, const RImg *im, char *err, size_t errlen);
 
 /*---- plot_gl.c: layout and drawing ----*/
 
+/* A message into err (of n bytes), printf-style. */
+void rnd_seterr(char *err, size_t n, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+
 typedef struct RTicks {
     int    n;
     double v[48];

@@ -520,18 +520,6 @@ static void print_num(double v)
     puts(buf);
 }
 
-/* Column of `name`: a heading, or the label of a one-column plot. */
-static int find_column(const ScopeRec *s, const char *name)
-{
-    for (int k = 0; k < s->n_cols; k++)
-        if (strcmp(s->col[k], name) == 0)
-            return k;
-    for (int p = 0; p < s->n_plots; p++)
-        if (s->plot[p].width == 1 && strcmp(s->plot[p].label, name) == 0)
-            return s->plot[p].col0;
-    return -1;
-}
-
 int cmd_measure(int argc, char **argv)
 {
     const char *pos[2] = { NULL, NULL };
@@ -609,7 +597,7 @@ int cmd_measure(int argc, char **argv)
         out_report(&d, 0, err);
         return 1;
     }
-    int col = find_column(&s, name);
+    int col = trace_find_column(&s, name);
     if (col < 0) {
         diag_err(&d, file, 0, 0, "no trace '%s'", name);
         const char *near = diag_nearest(name, (const char *const *)s.col, s.n_cols);

@@ -588,30 +588,17 @@ typedef struct Local {
     char **buf; size_t *len, *cap;   /* results being read */
 } Local;
 
-static int write_all(int fd, const char *p, size_t n)
+/* All n bytes through fd, however the pipe splits them.  0 or -1. */
+static int move_all(int fd, char *p, size_t n, int out)
 {
     while (n > 0) {
-        ssize_t w = write(fd, p, n);
-        if (w < 0 && errno == EINTR)
+        ssize_t k = out ? write(fd, p, n) : read(fd, p, n);
+        if (k < 0 && errno == EINTR)
             continue;
-        if (w <= 0)
+        if (k <= 0)
             return -1;
-        p += w;
-        n -= (size_t)w;
-    }
-    return 0;
-}
-
-static int read_all(int fd, char *p, size_t n)
-{
-    while (n > 0) {
-        ssize_t r = read(fd, p, n);
-        if (r < 0 && errno == EINTR)
-            continue;
-        if (r <= 0)
-            return -1;
-        p += r;
-        n -= (size_t)r;
+        p += k;
+        n -= (size_t)k;
     }
     return 0;
 }
@@ -625,7 +612,7 @@ static int send_frame(int fd, const char *buf, size_t len)
         return -1;
     memcpy(f, &n, sizeof n);                  /* one write: one wake-up of the reader */
     memcpy(f + sizeof n, buf, len);
-    int rc = write_all(fd, f, len + sizeof n);
+    int rc = move_all(fd, f, len + sizeof n, 1);
     free(f);
     return rc;
 }
@@ -662,11 +649,11 @@ static void worker_main(const Sweep *sw, int in, int out)
 {
     for (;;) {
         uint32_t n;
-        if (read_all(in, (char *)&n, sizeof n) != 0)
+        if (move_all(in, (char *)&n, sizeof n, 0) != 0)
             break;
         char *buf = malloc((size_t)n + 1), *res;
         size_t rlen;
-        if (!buf || read_all(in, buf, n) != 0) {
+        if (!buf || move_all(in, buf, n, 0) != 0) {
             free(buf);
             break;
         }

@@ -28,6 +28,9 @@
  * cases ran, 1 a case failed or a model error, 2 a usage error. */
 int cmd_sweep(int argc, char **argv);
 
+/* A message into err (of n bytes), printf-style. */
+void sw_seterr(char *err, size_t n, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+
 /* The progress line: cases done of total, failed, the time left estimated
  * from the `run` of `todo` cases this run did in `elapsed` seconds. */
 void sw_progress_text(char *buf, size_t n, long done, long total, long failed, long run,

@@ -59,8 +59,7 @@ void sw_vary_free(SwVary *v)
     memset(v, 0, sizeof *v);
 }
 
-static void seterr(char *err, size_t n, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-static void seterr(char *err, size_t n, const char *fmt, ...)
+void sw_seterr(char *err, size_t n, const char *fmt, ...)
 {
     va_list ap;
     va_start(ap, fmt);
@@ -77,14 +76,14 @@ static int eval_scalar(const char *arg, const char *text, size_t len, const ExSc
     ExError e;
     int rc = -1;
     if (!s) {
-        seterr(err, errlen, "--vary %s: out of memory", arg);
+        sw_seterr(err, errlen, "--vary %s: out of memory", arg);
     } else if (ex_eval(vars, s, &v, &e) != 0) {
-        seterr(err, errlen, "--vary %s: column %d: %s", arg, (int)(text - arg) + e.col, e.msg);
+        sw_seterr(err, errlen, "--vary %s: column %d: %s", arg, (int)(text - arg) + e.col, e.msg);
     } else if (v.rows * v.cols != 1) {
-        seterr(err, errlen, "--vary %s: '%s' must be a number, got a %dx%d value", arg, s, v.rows,
+        sw_seterr(err, errlen, "--vary %s: '%s' must be a number, got a %dx%d value", arg, s, v.rows,
                v.cols);
     } else if (!isfinite(v.v[0])) {
-        seterr(err, errlen, "--vary %s: '%s' is not finite", arg, s);
+        sw_seterr(err, errlen, "--vary %s: '%s' is not finite", arg, s);
     } else {
         *x = v.v[0];
         rc = 0;
@@ -120,7 +119,7 @@ static int distribution(const char *arg, const char *text, SwKind *kind, const c
     while (end > q && isspace((unsigned char)end[-1]))
         end--;
     if (end[-1] != ')') {
-        seterr(err, errlen, "--vary %s: %s(...) must close with ')' and stand alone", arg,
+        sw_seterr(err, errlen, "--vary %s: %s(...) must close with ')' and stand alone", arg,
                dist[which].name);
         return -1;
     }
@@ -142,7 +141,7 @@ static int distribution(const char *arg, const char *text, SwKind *kind, const c
         }
     }
     if (n != 2) {
-        seterr(err, errlen, "--vary %s: %s takes two arguments, %s, got %d", arg,
+        sw_seterr(err, errlen, "--vary %s: %s takes two arguments, %s, got %d", arg,
                dist[which].name, which == 0 ? "(a, b)" : "(mu, sigma)", n);
         return -1;
     }
@@ -155,7 +154,7 @@ int sw_vary_parse(SwVary *v, const char *arg, const ExScope *vars, char *err, si
     memset(v, 0, sizeof *v);
     const char *eq = strchr(arg, '=');
     if (!eq || eq == arg || !eq[1]) {
-        seterr(err, errlen, "--vary needs NAME=VALUES (\"Backlash.b=0:0.001:0.006\", "
+        sw_seterr(err, errlen, "--vary needs NAME=VALUES (\"Backlash.b=0:0.001:0.006\", "
                "\"J=[1 2 3]\", \"m=normal(1200, 50)\"), got '%s'", arg);
         return -1;
     }
@@ -171,11 +170,11 @@ int sw_vary_parse(SwVary *v, const char *arg, const ExScope *vars, char *err, si
             eval_scalar(arg, ab[1], abl[1], vars, &b, err, errlen) != 0)
             return -1;
         if (kind == SW_UNIFORM && !(a < b)) {
-            seterr(err, errlen, "--vary %s: uniform(a, b) needs a < b, got a = %g, b = %g", arg, a, b);
+            sw_seterr(err, errlen, "--vary %s: uniform(a, b) needs a < b, got a = %g, b = %g", arg, a, b);
             return -1;
         }
         if (kind != SW_UNIFORM && !(b >= 0)) {
-            seterr(err, errlen, "--vary %s: sigma must be >= 0, got %g", arg, b);
+            sw_seterr(err, errlen, "--vary %s: sigma must be >= 0, got %g", arg, b);
             return -1;
         }
         v->a = a;
@@ -184,24 +183,24 @@ int sw_vary_parse(SwVary *v, const char *arg, const ExScope *vars, char *err, si
         ExVal x = { 0 };
         ExError e;
         if (ex_eval(vars, vals, &x, &e) != 0) {
-            seterr(err, errlen, "--vary %s: column %d: %s", arg, (int)(vals - arg) + e.col, e.msg);
+            sw_seterr(err, errlen, "--vary %s: column %d: %s", arg, (int)(vals - arg) + e.col, e.msg);
             return -1;
         }
         long n = (long)x.rows * x.cols;
         if (x.rows > 1 && x.cols > 1) {
-            seterr(err, errlen, "--vary %s: VALUES must be a vector, got a %dx%d matrix", arg, x.rows,
+            sw_seterr(err, errlen, "--vary %s: VALUES must be a vector, got a %dx%d matrix", arg, x.rows,
                    x.cols);
             ex_free(&x);
             return -1;
         }
         if (n == 0) {
-            seterr(err, errlen, "--vary %s: VALUES is empty: no cases", arg);
+            sw_seterr(err, errlen, "--vary %s: VALUES is empty: no cases", arg);
             ex_free(&x);
             return -1;
         }
         for (long i = 0; i < n; i++)
             if (!isfinite(x.v[i])) {
-                seterr(err, errlen, "--vary %s: value %ld of %ld is not finite (%g)", arg, i + 1, n,
+                sw_seterr(err, errlen, "--vary %s: value %ld of %ld is not finite (%g)", arg, i + 1, n,
                        x.v[i]);
                 ex_free(&x);
                 return -1;
@@ -215,7 +214,7 @@ int sw_vary_parse(SwVary *v, const char *arg, const ExScope *vars, char *err, si
     v->values = strdup(vals);
     if (!v->name || !v->values) {
         sw_vary_free(v);
-        seterr(err, errlen, "out of memory");
+        sw_seterr(err, errlen, "out of memory");
         return -1;
     }
     return 0;

@@ -7,21 +7,12 @@
 
 #include <ctype.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "measure.h"
-
-static void seterr(char *err, size_t n, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-static void seterr(char *err, size_t n, const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, n, fmt, ap);
-    va_end(ap);
-}
+#include "trace.h"
 
 static const struct {
     const char *name;
@@ -68,7 +59,7 @@ static int parse_option(SwMeas *m, char *opt, char *err, size_t errlen)
     char *w[16];
     int nw = words(opt, w, 16);
     if (nw <= 0) {
-        seterr(err, errlen, "measure '%s': %s", m->spec, nw == 0 ? "no OPTION after the second ':'"
+        sw_seterr(err, errlen, "measure '%s': %s", m->spec, nw == 0 ? "no OPTION after the second ':'"
                                                                  : "too many words in OPTION");
         return -1;
     }
@@ -80,7 +71,7 @@ static int parse_option(SwMeas *m, char *opt, char *err, size_t errlen)
         for (int i = 0; i < N_OPS; i++)
             cand[i] = OPS[i].name;
         const char *near = diag_nearest(w[0], cand, N_OPS);
-        seterr(err, errlen, "measure '%s': unknown option '%s'%s%s%s; the options: at T, final, max, "
+        sw_seterr(err, errlen, "measure '%s': unknown option '%s'%s%s%s; the options: at T, final, max, "
                "min, argmax, argmin, mean, rms, ptp, period, freq, fft [N], amp F, cross LEVEL",
                m->spec, w[0], DIAG_DYM(near));
         return -1;
@@ -90,13 +81,13 @@ static int parse_option(SwMeas *m, char *opt, char *err, size_t errlen)
     int i = 1;
     if (OPS[k].valued == 1) {
         if (i >= nw || number(w[i], &m->arg) != 0) {
-            seterr(err, errlen, "measure '%s': %s needs a number%s%s%s", m->spec, OPS[k].name,
+            sw_seterr(err, errlen, "measure '%s': %s needs a number%s%s%s", m->spec, OPS[k].name,
                    i < nw ? ", got '" : "", i < nw ? w[i] : "", i < nw ? "'" : "");
             return -1;
         }
         i++;
         if (m->op == SM_AMP && !(m->arg > 0 && isfinite(m->arg))) {
-            seterr(err, errlen, "measure '%s': amp F needs a positive frequency in Hz, got %s",
+            sw_seterr(err, errlen, "measure '%s': amp F needs a positive frequency in Hz, got %s",
                    m->spec, w[i - 1]);
             return -1;
         }
@@ -104,7 +95,7 @@ static int parse_option(SwMeas *m, char *opt, char *err, size_t errlen)
         char *e;
         long v = strtol(w[i], &e, 10);
         if (*e || v < 1 || v > 1000) {
-            seterr(err, errlen, "measure '%s': fft N needs N from 1 to 1000, got '%s'", m->spec, w[i]);
+            sw_seterr(err, errlen, "measure '%s': fft N needs N from 1 to 1000, got '%s'", m->spec, w[i]);
             return -1;
         }
         m->nfft = (int)v;
@@ -113,18 +104,18 @@ static int parse_option(SwMeas *m, char *opt, char *err, size_t errlen)
     for (; i < nw; i += 2) {
         int from = strcmp(w[i], "from") == 0;
         if (!from && strcmp(w[i], "to") != 0) {
-            seterr(err, errlen, "measure '%s': unexpected '%s' (after the option only 'from T0' and "
+            sw_seterr(err, errlen, "measure '%s': unexpected '%s' (after the option only 'from T0' and "
                    "'to T1' may follow)", m->spec, w[i]);
             return -1;
         }
         if (i + 1 >= nw || number(w[i + 1], from ? &m->t0 : &m->t1) != 0) {
-            seterr(err, errlen, "measure '%s': %s needs a time in seconds%s%s%s", m->spec, w[i],
+            sw_seterr(err, errlen, "measure '%s': %s needs a time in seconds%s%s%s", m->spec, w[i],
                    i + 1 < nw ? ", got '" : "", i + 1 < nw ? w[i + 1] : "", i + 1 < nw ? "'" : "");
             return -1;
         }
     }
     if (!isnan(m->t0) && !isnan(m->t1) && !(m->t0 < m->t1)) {
-        seterr(err, errlen, "measure '%s': the window is empty: 'from %g' is not before 'to %g'",
+        sw_seterr(err, errlen, "measure '%s': the window is empty: 'from %g' is not before 'to %g'",
                m->spec, m->t0, m->t1);
         return -1;
     }
@@ -138,7 +129,7 @@ int sw_meas_parse(SwMeas *m, const char *spec, char *err, size_t errlen)
     m->t0 = m->t1 = NAN;
     const char *c1 = strchr(spec, ':'), *c2 = strrchr(spec, ':');
     if (!c1 || c1 == c2) {
-        seterr(err, errlen, "--measure needs SCOPE:TRACE:OPTION (\"Scope:Force [N]:cross 1e-6\", "
+        sw_seterr(err, errlen, "--measure needs SCOPE:TRACE:OPTION (\"Scope:Force [N]:cross 1e-6\", "
                "\"Scope:Motor speed [rad/s]:max\"), got '%s'", spec);
         return -1;
     }
@@ -149,12 +140,12 @@ int sw_meas_parse(SwMeas *m, const char *spec, char *err, size_t errlen)
     if (!m->spec || !m->scope || !m->trace || !opt) {
         free(opt);
         sw_meas_free(m);
-        seterr(err, errlen, "out of memory");
+        sw_seterr(err, errlen, "out of memory");
         return -1;
     }
     int rc = 0;
     if (!*m->scope || !*m->trace) {
-        seterr(err, errlen, "measure '%s': the %s is empty (SCOPE:TRACE:OPTION)", spec,
+        sw_seterr(err, errlen, "measure '%s': the %s is empty (SCOPE:TRACE:OPTION)", spec,
                *m->scope ? "TRACE" : "SCOPE");
         rc = -1;
     } else {
@@ -182,19 +173,6 @@ static const ScopeRec *find_scope(const Model *model, const char *path)
         if (strcmp(model->scope[s].path, path) == 0)
             return &model->scope[s];
     return NULL;
-}
-
-/* A column heading, or the label of a one-column plot (as `flange measure`
- * finds them). */
-static int find_column(const ScopeRec *s, const char *name)
-{
-    for (int k = 0; k < s->n_cols; k++)
-        if (strcmp(s->col[k], name) == 0)
-            return k;
-    for (int p = 0; p < s->n_plots; p++)
-        if (s->plot[p].width == 1 && strcmp(s->plot[p].label, name) == 0)
-            return s->plot[p].col0;
-    return -1;
 }
 
 /* "'a', 'b', 'c'" into buf. */
@@ -227,7 +205,7 @@ int sw_meas_check(const SwMeas *m, const Model *model, DiagList *d)
         free(cand);
         return -1;
     }
-    if (find_column(s, m->trace) >= 0)
+    if (trace_find_column(s, m->trace) >= 0)
         return 0;
     const char *near = diag_nearest(m->trace, (const char *const *)s->col, s->n_cols);
     diag_err(d, NULL, 0, 0, "--measure '%s': scope '%s' has no trace '%s'%s%s%s", m->spec, s->path,
@@ -248,7 +226,7 @@ static int eval_window(const SwMeas *m, const double *t, const double *y, size_t
     case SM_AT:
         v = meas_at(t, y, n, m->arg);
         if (isnan(v)) {
-            seterr(why, wn_len, "time %g is outside %s [%g, %g]", m->arg,
+            sw_seterr(why, wn_len, "time %g is outside %s [%g, %g]", m->arg,
                    isnan(m->t0) && isnan(m->t1) ? "the trace's span" : "the window", t[0], t[n - 1]);
             return -1;
         }
@@ -287,7 +265,7 @@ static int eval_window(const SwMeas *m, const double *t, const double *y, size_t
         free(f);
         free(a);
         if (got <= 0) {
-            seterr(why, wn_len, "trace '%s' %s", m->trace,
+            sw_seterr(why, wn_len, "trace '%s' %s", m->trace,
                    got < 0 ? "out of memory" : "has no oscillation in the window");
             return -1;
         }
@@ -295,11 +273,11 @@ static int eval_window(const SwMeas *m, const double *t, const double *y, size_t
     }
     }
     if (isnan(v)) {
-        seterr(why, wn_len, "trace '%s' %s", m->trace, reason ? reason : "has no value");
+        sw_seterr(why, wn_len, "trace '%s' %s", m->trace, reason ? reason : "has no value");
         return -1;
     }
     if (!isfinite(v)) {
-        seterr(why, wn_len, "the value is not finite (%g)", v);
+        sw_seterr(why, wn_len, "the value is not finite (%g)", v);
         return -1;
     }
     *out = v;
@@ -309,18 +287,18 @@ static int eval_window(const SwMeas *m, const double *t, const double *y, size_t
 int sw_meas_eval(const SwMeas *m, const Model *model, double *out, char *why, size_t n)
 {
     const ScopeRec *s = find_scope(model, m->scope);
-    int col = s ? find_column(s, m->trace) : -1;
+    int col = s ? trace_find_column(s, m->trace) : -1;
     if (col < 0) {
-        seterr(why, n, "this case has no %s '%s'", s ? "trace" : "scope", s ? m->trace : m->scope);
+        sw_seterr(why, n, "this case has no %s '%s'", s ? "trace" : "scope", s ? m->trace : m->scope);
         return -1;
     }
     if (s->n == 0) {
-        seterr(why, n, "trace '%s' has no samples", m->trace);
+        sw_seterr(why, n, "trace '%s' has no samples", m->trace);
         return -1;
     }
     double *y = malloc(s->n * sizeof *y);
     if (!y) {
-        seterr(why, n, "out of memory");
+        sw_seterr(why, n, "out of memory");
         return -1;
     }
     for (size_t i = 0; i < s->n; i++) {
@@ -328,7 +306,7 @@ int sw_meas_eval(const SwMeas *m, const Model *model, double *out, char *why, si
         /* a NaN would be skipped by the extremes and spoil the averages:
          * no number is better than a wrong one */
         if (!isfinite(y[i])) {
-            seterr(why, n, "trace '%s' is not finite (%g) at t = %g s", m->trace, y[i], s->t[i]);
+            sw_seterr(why, n, "trace '%s' is not finite (%g) at t = %g s", m->trace, y[i], s->t[i]);
             free(y);
             return -1;
         }
@@ -337,7 +315,7 @@ int sw_meas_eval(const SwMeas *m, const Model *model, double *out, char *why, si
     size_t wn;
     int rc = -1;
     if (meas_window(s->t, y, s->n, m->t0, m->t1, &wt, &wy, &wn) != 0) {
-        seterr(why, n, "no samples of '%s' in the window [%g, %g]; the trace spans [%g, %g]", m->trace,
+        sw_seterr(why, n, "no samples of '%s' in the window [%g, %g]; the trace spans [%g, %g]", m->trace,
                isnan(m->t0) ? s->t[0] : m->t0, isnan(m->t1) ? s->t[s->n - 1] : m->t1, s->t[0],
                s->t[s->n - 1]);
     } else {

@@ -16,7 +16,6 @@
 #include <errno.h>
 #include <jansson.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -24,15 +23,6 @@
 #include "output.h"
 #include "render.h"
 #include "trace.h"
-
-static void seterr(char *err, size_t n, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-static void seterr(char *err, size_t n, const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, n, fmt, ap);
-    va_end(ap);
-}
 
 /*---- CSV ----*/
 
@@ -253,43 +243,38 @@ int sw_table_write(const SwTable *t, const char *path, char *err, size_t errlen)
         }
     }
     if (rc != 0)
-        seterr(err, errlen, "%s: out of memory", path);
+        sw_seterr(err, errlen, "%s: out of memory", path);
     else
         rc = write_atomic(path, b, len, err, errlen);
     free(b);
     return rc;
 }
 
+/* The whole file (up to a NUL, which no table has).  0, 1 when it does
+ * not exist, -1 with err. */
 static int read_text(const char *path, char **text, size_t *len, char *err, size_t errlen)
 {
     FILE *f = fopen(path, "rb");
     if (!f)
-        return errno == ENOENT ? 1 : (seterr(err, errlen, "%s: %s", path, strerror(errno)), -1);
+        return errno == ENOENT ? 1 : (sw_seterr(err, errlen, "%s: %s", path, strerror(errno)), -1);
     char *b = NULL;
-    size_t n = 0, cap = 0;
-    for (;;) {
-        if (grow(&b, &cap, n + 65536) != 0) {
-            fclose(f);
-            free(b);
-            seterr(err, errlen, "%s: out of memory", path);
-            return -1;
-        }
-        size_t got = fread(b + n, 1, cap - n - 1, f);
-        n += got;
-        if (got == 0)
-            break;
-    }
+    size_t cap = 0;
+    ssize_t n = getdelim(&b, &cap, 0, f);
     int bad = ferror(f);
     fclose(f);
     if (bad) {
         free(b);
-        seterr(err, errlen, "%s: cannot read", path);
+        sw_seterr(err, errlen, "%s: cannot read", path);
         return -1;
     }
-    b[n] = 0;
+    if (n < 0) {                               /* an empty file */
+        free(b);
+        b = strdup("");
+        n = 0;
+    }
     *text = b;
-    *len = n;
-    return 0;
+    *len = (size_t)n;
+    return b ? 0 : (sw_seterr(err, errlen, "%s: out of memory", path), -1);
 }
 
 /* A row read back belongs to case k: its number, shard and (with sw) its
@@ -300,23 +285,23 @@ static int check_row(const SwTable *t, const Sweep *sw, int shard_i, int shard_n
     char *e;
     long k = strtol(f[0], &e, 10) - 1;
     if (*e || e == f[0] || k < 0 || k >= t->n_rows) {
-        seterr(err, errlen, "%s:%d: '%s' is not a case number of this sweep (1 to %ld)", path, line,
+        sw_seterr(err, errlen, "%s:%d: '%s' is not a case number of this sweep (1 to %ld)", path, line,
                f[0], t->n_rows);
         return -1;
     }
     if (shard_n > 1 && k % shard_n != shard_i - 1) {
-        seterr(err, errlen, "%s:%d: case %ld does not belong to shard %d/%d", path, line, k + 1,
+        sw_seterr(err, errlen, "%s:%d: case %ld does not belong to shard %d/%d", path, line, k + 1,
                shard_i, shard_n);
         return -1;
     }
     if (t->row[k]) {
-        seterr(err, errlen, "%s:%d: case %ld appears twice", path, line, k + 1);
+        sw_seterr(err, errlen, "%s:%d: case %ld appears twice", path, line, k + 1);
         return -1;
     }
     if (sw) {
         double *val = malloc(((size_t)sw->n_vary + 1) * sizeof *val);
         if (!val) {
-            seterr(err, errlen, "out of memory");
+            sw_seterr(err, errlen, "out of memory");
             return -1;
         }
         sw_case_values(sw, k, val);
@@ -324,7 +309,7 @@ static int check_row(const SwTable *t, const Sweep *sw, int shard_i, int shard_n
             char num[40];
             trace_fmt_double(num, sizeof num, val[j]);
             if (strcmp(num, f[1 + j]) != 0) {
-                seterr(err, errlen, "%s:%d: case %ld has %s = %s, but this sweep's case %ld has %s",
+                sw_seterr(err, errlen, "%s:%d: case %ld has %s = %s, but this sweep's case %ld has %s",
                        path, line, k + 1, sw->vary[j].name, f[1 + j], k + 1, num);
                 free(val);
                 return -1;
@@ -350,7 +335,7 @@ static int table_load(SwTable *t, const Sweep *sw, int shard_i, int shard_n, con
     char **f = calloc((size_t)t->n_col + 1, sizeof *f);
     int rc = head && f ? 0 : -1, line = 0;
     if (rc)
-        seterr(err, errlen, "out of memory");
+        sw_seterr(err, errlen, "out of memory");
     for (char *p = text; rc == 0 && *p;) {
         char *nl = strchr(p, '\n');
         if (!nl)
@@ -359,7 +344,7 @@ static int table_load(SwTable *t, const Sweep *sw, int shard_i, int shard_n, con
         line++;
         if (line == 1) {
             if (strcmp(p, head) != 0) {
-                seterr(err, errlen, "%s: the columns are not this sweep's: '%s' (this sweep: '%s')",
+                sw_seterr(err, errlen, "%s: the columns are not this sweep's: '%s' (this sweep: '%s')",
                        path, p, head);
                 rc = -1;
             }
@@ -367,7 +352,7 @@ static int table_load(SwTable *t, const Sweep *sw, int shard_i, int shard_n, con
             int nf = sw_csv_split(p, f, t->n_col + 1);
             long k;
             if (nf != t->n_col) {
-                seterr(err, errlen, "%s:%d: %d fields, the header has %d", path, line,
+                sw_seterr(err, errlen, "%s:%d: %d fields, the header has %d", path, line,
                        nf < 0 ? 0 : nf, t->n_col);
                 rc = -1;
             } else if (check_row(t, sw, shard_i, shard_n, f, path, line, &k, err, errlen) != 0) {
@@ -384,7 +369,7 @@ static int table_load(SwTable *t, const Sweep *sw, int shard_i, int shard_n, con
         p = nl + 1;
     }
     if (rc == 0 && line == 0) {
-        seterr(err, errlen, "%s: no header line", path);
+        sw_seterr(err, errlen, "%s: no header line", path);
         rc = -1;
     }
     free(f);

@@ -848,3 +848,14 @@ int trace_read_csv(const char *path, ScopeRec *s, char *err, size_t errlen)
     }
     return 0;
 }
+
+int trace_find_column(const ScopeRec *s, const char *name)
+{
+    for (int k = 0; k < s->n_cols; k++)
+        if (strcmp(s->col[k], name) == 0)
+            return k;
+    for (int p = 0; p < s->n_plots; p++)
+        if (s->plot[p].width == 1 && strcmp(s->plot[p].label, name) == 0)
+            return s->plot[p].col0;
+    return -1;
+}

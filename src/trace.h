@@ -41,6 +41,10 @@ int  trace_read_csv(const char *path, ScopeRec *s, char *err, size_t errlen);
  * writes into buf. */
 const char *trace_plot_of(const char *heading, char *buf, size_t n);
 
+/* The column of `name`: a heading, or the label of a one-column plot; -1
+ * if there is none.  (`flange measure` and sweep measures find traces so.) */
+int  trace_find_column(const ScopeRec *s, const char *name);
+
 /* Write `data` (len bytes) to path atomically. 0 or -1 with err. */
 int  write_atomic(const char *path, const void *data, size_t len, char *err, size_t errlen);
 

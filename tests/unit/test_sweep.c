@@ -398,6 +398,22 @@ static void test_csv(void)
     free(b);
 }
 
+/* The error of reading back a table file of this text (--resume). */
+static const char *load_error(const Sweep *sw, const char *path, const char *head, const char *rows)
+{
+    FILE *fp = fopen(path, "w");
+    fputs(head, fp);
+    fputs(rows, fp);
+    fclose(fp);
+    SwTable u;
+    int found;
+    strcpy(err, "(no error)");
+    if (sw_table_init(&u, sw) != 0 || sw_table_load(&u, sw, path, &found, err, sizeof err) == 0)
+        strcpy(err, "(no error)");
+    sw_table_free(&u);
+    return err;
+}
+
 static void test_table(void)
 {
     SwVary v;
@@ -458,29 +474,13 @@ static void test_table(void)
     CHECK_HAS(err, "sweep.csv:3: case 3 has Backlash.b = 1, but this sweep's case 3 has 2");
     sw_table_free(&u);
     v.v[2] = 1;
-    fp = fopen(path, "w");
-    fputs("case,Backlash.b,other,\"Scope:a, b:max\",status,wall_ms\n", fp);
-    fclose(fp);
-    CHECK(sw_table_init(&u, &sw) == 0);
-    CHECK(sw_table_load(&u, &sw, path, &found, err, sizeof err) == -1);
-    CHECK_HAS(err, "the columns are not this sweep's");
-    sw_table_free(&u);
-    fp = fopen(path, "w");
-    fputs("case,Backlash.b,Scope:Force [N]:cross 1e-6,\"Scope:a, b:max\",status,wall_ms\n"
-          "1,0,1,2,ok,1\n1,0,1,2,ok,1\n", fp);
-    fclose(fp);
-    CHECK(sw_table_init(&u, &sw) == 0);
-    CHECK(sw_table_load(&u, &sw, path, &found, err, sizeof err) == -1);
-    CHECK_HAS(err, "sweep.csv:3: case 1 appears twice");
-    sw_table_free(&u);
-    fp = fopen(path, "w");
-    fputs("case,Backlash.b,Scope:Force [N]:cross 1e-6,\"Scope:a, b:max\",status,wall_ms\n"
-          "4,0,1,2,ok,1\n", fp);
-    fclose(fp);
-    CHECK(sw_table_init(&u, &sw) == 0);
-    CHECK(sw_table_load(&u, &sw, path, &found, err, sizeof err) == -1);
-    CHECK_HAS(err, "'4' is not a case number of this sweep (1 to 3)");
-    sw_table_free(&u);
+    static const char head[] = "case,Backlash.b,Scope:Force [N]:cross 1e-6,\"Scope:a, b:max\",status,wall_ms\n";
+    CHECK_HAS(load_error(&sw, path, "case,Backlash.b,other,\"Scope:a, b:max\",status,wall_ms\n", ""),
+              "the columns are not this sweep's");
+    CHECK_HAS(load_error(&sw, path, head, "1,0,1,2,ok,1\n1,0,1,2,ok,1\n"), "sweep.csv:3: case 1 appears twice");
+    CHECK_HAS(load_error(&sw, path, head, "4,0,1,2,ok,1\n"), "'4' is not a case number of this sweep (1 to 3)");
+    CHECK_HAS(load_error(&sw, path, head, "1,0,1,2\n"), "sweep.csv:2: 4 fields, the header has 6");
+    CHECK_HAS(load_error(&sw, path, "", ""), "no header line");
     unlink(path);
     CHECK(sw_table_init(&u, &sw) == 0);
     CHECK(sw_table_load(&u, &sw, path, &found, err, sizeof err) == 0 && !found);
