@@ -224,7 +224,17 @@ expect 0 "three parameters" -- $F sweep $M2 --vary "Torque demand.value=[1 2]" -
 has "three parameters" "no picture: a picture is drawn for one varied parameter, or two on a grid"
 [ -e "$T/p3/sweep.png" ] && bad "no picture for three parameters" || ok
 # a model variable and a subsystem's mask parameter are varied as --set sets them
-expect 0 "mask parameter" -- $F sweep models/examples/driveline_subsystem.json --vary "Shaft.c=[50 100]" -o "$T/mask" --no-png
+# the shaft subsystem's mask parameter c: the motor (J = 0.014) rings on the
+# shaft against the geared-down vehicle (1e4 / 10^2 kg m^2, as good as
+# fixed) with the damped period 2 pi / sqrt(c/J - (D / 2J)^2), D = 0.5
+expect 0 "mask parameter" -- $F sweep models/examples/driveline_subsystem.json --vary "Shaft.c=[50 100]" \
+    --measure "Scope:Motor speed [rad/s]:period to 0.6" -o "$T/mask" --no-png
+awk -F, 'NR > 1 { J = 0.014; w = sqrt($2 / J - (0.5 / (2 * J))^2); want = 2 * 3.141592653589793 / w
+    e = $3 / want - 1; if (e < 0) e = -e; if (e > 0.005) { print "c = " $2 ": period " $3 ", damped " want; bad = 1 }; n++ }
+    END { exit bad || n != 2 }' "$T/mask/sweep.csv" > "$T/out" && ok || { bad "mask parameter c: the damped period"; cat "$T/out"; }
+expect 0 "VALUES over model variables" -- $F sweep models/examples/driveline_subsystem.json --vary "Motor.J=[0.9 1.1]*J_motor" \
+    --measure "Scope:Motor speed [rad/s]:final" -o "$T/ws" --no-png
+[ "$(tail -n +2 "$T/ws/sweep.csv" | cut -d, -f2 | tr '\n' ' ')" = "0.0126 0.015400000000000002 " ] && ok || bad "0.9 and 1.1 J_motor: $(cut -d, -f2 "$T/ws/sweep.csv" | tr '\n' ' ')"
 
 # --- usage errors: exit 2, the message and the place
 expect 2 "no model" -- $F sweep; has "no model" "no model given"
