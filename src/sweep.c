@@ -410,7 +410,7 @@ typedef struct Coord {
     long     n_total;                    /* cases of this shard */
     long    *todo;  long n_todo, next;   /* cases to run, in order */
     long    *again; long n_again;        /* handed back by a worker that died */
-    long     n_run, n_fail_run;          /* finished in this run */
+    long     n_run;                      /* finished in this run */
     long     n_warned;
     long     n_written;                  /* rows in the file, -1 = none yet */
     double   t_start, last_write, write_cost, last_progress, sim_ms;
@@ -487,12 +487,12 @@ void sw_progress_text(char *buf, size_t n, long done, long total, long failed, l
     snprintf(buf, n, "  %ld/%ld cases, %ld failed, %s left", done, total, failed, eta);
 }
 
-static void tick(Coord *c, int force_write)
+static void tick(Coord *c)
 {
     double now = now_s();
     /* rewrite the table at most four times a second, and never spend more
      * than a twentieth of the time on it */
-    if (force_write || now - c->last_write >= fmax(0.25, 20 * c->write_cost))
+    if (now - c->last_write >= fmax(0.25, 20 * c->write_cost))
         write_table(c);
     if (c->progress && now - c->last_progress >= 0.25 && now - c->t_start >= 0.5) {
         char line[128];
@@ -545,11 +545,10 @@ static int take_result(Coord *c, int w, const char *buf, size_t len)
         report_case(c, &r, val);
     }
     c->n_run++;
-    c->n_fail_run += !r.ok;
     c->sim_ms += r.sim_ms;
     free(val);
     sw_result_free(&r);
-    tick(c, 0);
+    tick(c);
     return 0;
 }
 
@@ -561,8 +560,7 @@ static void worker_lost(Coord *c, int w, const char *why)
         c->again[c->n_again++] = c->queue[w][q];
     if (c->n_queue[w] > 0) {
         SwResult r = { .k = c->queue[w][0], .ok = 0, .msg = (char *)why };
-        double m[1];
-        r.m = c->sw->n_mcol ? malloc((size_t)c->sw->n_mcol * sizeof *r.m) : m;
+        r.m = malloc(((size_t)c->sw->n_mcol + 1) * sizeof *r.m);
         for (int k = 0; r.m && k < c->sw->n_mcol; k++)
             r.m[k] = NAN;
         double *val = malloc(((size_t)c->sw->n_vary + 1) * sizeof *val);
@@ -572,10 +570,8 @@ static void worker_lost(Coord *c, int w, const char *why)
             report_case(c, &r, val);
         }
         c->n_run++;
-        c->n_fail_run++;
         free(val);
-        if (r.m != m)
-            free(r.m);
+        free(r.m);
     }
     c->n_queue[w] = 0;
 }
@@ -818,7 +814,7 @@ static int run_local(Coord *c, int jobs)
             if (pf[i++].revents && drain(c, w) != 0)
                 rc = replace_worker(c, w);
         }
-        tick(c, 0);
+        tick(c);
     }
     /* stop every worker, then write while they end */
     for (int w = 0; L.pid && w < jobs; w++)
