@@ -147,8 +147,8 @@ static int parse_opts(int argc, char **argv, Opts *o)
         } else if (strcmp(s, "--zip") == 0) {
             sw->zip = 1;
         } else if (strcmp(s, "--samples") == 0 && more) {
-            if (parse_long(argv[++i], 1, 100000000, &v) != 0)
-                return usage("--samples needs a number of cases from 1 to 10^8, got '%s'", argv[i]);
+            if (parse_long(argv[++i], 1, 10000000, &v) != 0)
+                return usage("--samples needs a number of cases from 1 to 10^7, got '%s'", argv[i]);
             sw->samples = v;
         } else if (strcmp(s, "--seed") == 0 && more) {
             if (parse_long(argv[++i], 0, LONG_MAX, &v) != 0)
@@ -387,8 +387,8 @@ static int make_cases(Opts *o, const Model *base, DiagList *d)
         n = (double)zip_n;
     sw->n_grid = (long)n;
     n *= sw->samples ? (double)sw->samples : 1;
-    if (n > 1e8) {
-        diag_err(d, NULL, 0, 0, "%.0f cases are too many (10^8 at most)", n);
+    if (n > 1e7) {
+        diag_err(d, NULL, 0, 0, "%.0f cases are too many (10^7 at most: split the sweep)", n);
         return 2;
     }
     sw->n_cases = (long)n;

@@ -254,6 +254,7 @@ expect 2 "--zip of unequal vectors" -- $F sweep $M2 --vary "Vehicle.m=[1 2]" --v
 expect 2 "--zip of one vector" -- $F sweep $M2 --vary "Vehicle.m=[1 2]" --zip; has "--zip of one vector" "--zip pairs two or more vectors"
 expect 2 "varied twice" -- $F sweep $M2 --vary "Vehicle.m=[1 2]" --vary "Vehicle.m=[3 4]"; has "varied twice" "--vary Vehicle.m is given twice"
 expect 2 "set and varied" -- $F sweep $M2 --vary "Vehicle.m=[1 2]" --set "Vehicle.m=3"; has "set and varied" "Vehicle.m is both set (--set) and varied (--vary)"
+expect 2 "too many cases" -- $F sweep $M2 --vary "Vehicle.m=1:4000" --vary "Backlash.b=1:4000"; has "too many cases" "16000000 cases are too many (10^7 at most"
 expect 2 "bad -j" -- $F sweep $M2 --vary "Vehicle.m=[1 2]" -j 0; has "bad -j" "-j needs a number of worker processes"
 expect 2 "bad --shard" -- $F sweep $M2 --vary "Vehicle.m=[1 2]" --shard 3/2; has "bad --shard" "--shard needs I/N with 1 <= I <= N"
 expect 2 "bad --stop" -- $F sweep $M2 --vary "Vehicle.m=[1 2]" --stop -1; has "bad --stop" "--stop needs a positive time"
