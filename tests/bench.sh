@@ -54,10 +54,16 @@ sim_ms() { for i in 1 2 3 4 5; do $F sweep models/mechanical_domain_2.json --var
               --measure "Scope:Vehicle speed [mph]:final" --no-png -o build/bench/sweep -j 1 \
               | sed -n 's/.*(simulating \([0-9.]*\) ms).*/\1/p'; done | sort -n | sed -n 3p; }
 j1=$(sweep 1); j2=$(sweep 2); s1=$(sim_ms)
-w1=${j1%% *}; w2=${j2%% *}
+# two -j 1 sweeps side by side: the parallelism the machine gives this work
+# right now (2.0 on two idle cores), the yardstick for the speed-up
+ONE="$F sweep models/mechanical_domain_2.json --vary 'Backlash.b=linspace(0,0.012,40)' --measure 'Scope:Vehicle speed [mph]:final' --no-png -q -j 1"
+pair=$(build/bench_run "$N" /bin/sh -c "$ONE -o build/bench/sweepA & $ONE -o build/bench/sweepB; wait")
+w1=${j1%% *}; w2=${j2%% *}; wp=${pair%% *}
 printf '%-58s %22s %10s\n' "sweep, 40 cases of mechanical_domain_2, -j 1" "$(echo "$j1" | awk '{ printf "%s (cpu %s)", $1, $4 }')" "-"
 printf '%-58s %22s %10s\n' "sweep, 40 cases of mechanical_domain_2, -j 2" "$(echo "$j2" | awk '{ printf "%s (cpu %s)", $1, $4 }')" "-"
 printf '%-58s %22s %10s\n' "  speed-up of -j 2" "$(awk -v a="$w1" -v b="$w2" 'BEGIN { printf "%.2fx", a / b }')" ">= 1.8x"
+printf '%-58s %22s %10s\n' "  two -j 1 sweeps side by side (2x = two free cores)" \
+    "$(awk -v a="$w1" -v b="$wp" 'BEGIN { printf "%.2fx", 2 * a / b }')" "-"
 printf '%-58s %22s %10s\n' "  per case beyond its simulation (-j 1; sim $s1 ms in all)" \
     "$(awk -v a="$w1" -v s="$s1" 'BEGIN { printf "%.3f", (a - s) / 40 }')" "< 1"
 MPIRUN=$(command -v mpirun)
