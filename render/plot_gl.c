@@ -42,14 +42,13 @@ static const unsigned char C_TEXT[3] = { 0x20, 0x20, 0x20 },
                            C_WHITE[3] = { 255, 255, 255 };
 /* trace widths [px] */
 static const float W_CURRENT = 1.6f, W_HELD = 1.4f;
+static const double R_MARK = 3.5;          /* radius of a point's dot [px] */
 /* dash patterns (on, off, on, off px; square caps add a width) of held sets */
 static const float DASH[][4] = { { 6, 5, 6, 5 }, { 1, 4, 1, 4 }, { 8, 4, 1, 4 },
                                  { 3, 5, 3, 5 }, { 12, 5, 12, 5 } };
 enum { NDASH = sizeof DASH / sizeof DASH[0] };
 
-static void seterr(char *err, size_t n, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-static void seterr(char *err, size_t n, const char *fmt, ...)
+void rnd_seterr(char *err, size_t n, const char *fmt, ...)
 {
     va_list ap;
     va_start(ap, fmt);
@@ -84,7 +83,7 @@ void rnd_series_rgb(const RPlot *p, int k, unsigned char rgb[3], int *dashed)
 
 /*---- Ticks ----*/
 
-static void make_ticks(double lo, double hi, int target, RTicks *T)
+void rnd_ticks(double lo, double hi, int target, RTicks *T)
 {
     memset(T, 0, sizeof *T);
     if (target < 2)
@@ -241,12 +240,13 @@ void rnd_layout_free(RLayout *L)
     }
 }
 
-static int layout(const RScope *sc, RFont *f, RLayout *L, char *err, size_t errlen)
+static int layout(const RScope *sc, const RStyle *st, RFont *f, RLayout *L, char *err,
+                  size_t errlen)
 {
     memset(L, 0, sizeof *L);
     int np = sc->n_plots;
     if (np < 1) {
-        seterr(err, errlen, "the scope has no plots to draw");
+        rnd_seterr(err, errlen, "the scope has no plots to draw");
         return -1;
     }
     /* time window: the request, or the extent of every trace */
@@ -266,11 +266,15 @@ static int layout(const RScope *sc, RFont *f, RLayout *L, char *err, size_t errl
     if (isnan(t1))
         t1 = hi;
     if (!(t0 <= t1) || !isfinite(t0) || !isfinite(t1)) {
-        seterr(err, errlen, "the time window [%g, %g] is empty", t0, t1);
+        rnd_seterr(err, errlen, "the time window [%g, %g] is empty", t0, t1);
         return -1;
     }
     if (t0 == t1) {
         double d = t0 != 0 ? fabs(t0) * 0.05 : 0.5;
+        t0 -= d;
+        t1 += d;
+    } else if (st && st->marks && isnan(sc->t0) && isnan(sc->t1)) {
+        double d = 0.02 * (t1 - t0);       /* dots at the ends are drawn whole */
         t0 -= d;
         t1 += d;
     }
@@ -282,7 +286,7 @@ static int layout(const RScope *sc, RFont *f, RLayout *L, char *err, size_t errl
     int H = sc->height > 0 ? sc->height : PLOT_PITCH * np + top;
     int ph = (H - top - BOTTOM - GAP * (np - 1)) / np;
     if (ph < MIN_PLOT_H) {
-        seterr(err, errlen, "a %dx%d picture is too small for %d plot%s (at least %d px high)",
+        rnd_seterr(err, errlen, "a %dx%d picture is too small for %d plot%s (at least %d px high)",
                W, H, np, np == 1 ? "" : "s", top + BOTTOM + GAP * (np - 1) + MIN_PLOT_H * np);
         return -1;
     }
@@ -291,7 +295,7 @@ static int layout(const RScope *sc, RFont *f, RLayout *L, char *err, size_t errl
     L->n_plots = np;
     L->box = calloc((size_t)np, sizeof *L->box);
     if (!L->box) {
-        seterr(err, errlen, "out of memory");
+        rnd_seterr(err, errlen, "out of memory");
         return -1;
     }
     int tick_w = 0;
@@ -318,7 +322,7 @@ static int layout(const RScope *sc, RFont *f, RLayout *L, char *err, size_t errl
         b->ymax = isnan(pl->ymax) ? yhi : pl->ymax;
         if (!(b->ymin < b->ymax)) {
             if (!isnan(pl->ymin) && !isnan(pl->ymax)) {
-                seterr(err, errlen, "plot '%s': ymin %g is not below ymax %g",
+                rnd_seterr(err, errlen, "plot '%s': ymin %g is not below ymax %g",
                        pl->ylabel ? pl->ylabel : "", pl->ymin, pl->ymax);
                 return -1;
             }
@@ -329,11 +333,11 @@ static int layout(const RScope *sc, RFont *f, RLayout *L, char *err, size_t errl
                 b->ymin = b->ymax - (fabs(b->ymax) > 0 ? fabs(b->ymax) : 1);
         }
         if (!isfinite(b->ymin) || !isfinite(b->ymax) || !isfinite(b->ymax - b->ymin)) {
-            seterr(err, errlen, "plot '%s': values too large to draw (range [%g, %g])",
+            rnd_seterr(err, errlen, "plot '%s': values too large to draw (range [%g, %g])",
                    pl->ylabel ? pl->ylabel : "", b->ymin, b->ymax);
             return -1;
         }
-        make_ticks(b->ymin, b->ymax, ph / 45, &b->yt);
+        rnd_ticks(b->ymin, b->ymax, ph / 45, &b->yt);
         for (int k = 0; k < b->yt.n; k++) {
             char buf[48];
             rnd_tick_text(&b->yt, b->yt.v[k], buf, sizeof buf);
@@ -346,18 +350,18 @@ static int layout(const RScope *sc, RFont *f, RLayout *L, char *err, size_t errl
     int right = 24;
     int pw = W - left - right;
     if (pw < MIN_PLOT_W) {
-        seterr(err, errlen, "a %dx%d picture is too narrow for its tick labels (at least %d px "
+        rnd_seterr(err, errlen, "a %dx%d picture is too narrow for its tick labels (at least %d px "
                "wide)", W, H, left + right + MIN_PLOT_W);
         return -1;
     }
-    make_ticks(t0, t1, pw / 100, &L->xt);
+    rnd_ticks(t0, t1, pw / 100, &L->xt);
     if (L->xt.n > 0) {
         char buf[48];
         rnd_tick_text(&L->xt, L->xt.v[L->xt.n - 1], buf, sizeof buf);
         int half = rf_width(f, PX_TICK, buf) / 2 + 4;
         if (half > right && pw - (half - right) >= MIN_PLOT_W) {
             pw -= half - right;
-            make_ticks(t0, t1, pw / 100, &L->xt);
+            rnd_ticks(t0, t1, pw / 100, &L->xt);
         }
     }
     for (int p = 0; p < np; p++) {
@@ -869,6 +873,7 @@ static void b_free(Batch *B)
 
 typedef struct Scene {
     const RScope *sc;
+    const RStyle *st;          /* NULL: a scope's */
     const RLayout *L;
     Poly *poly;                /* per series, all plots in order */
     int *first;                /* per plot: index of its first series in poly */
@@ -927,10 +932,16 @@ static int gl_scene(const Scene *S)
                 int dashed;
                 rnd_series_rgb(pl, k, c, &dashed);
                 const Poly *P = &S->poly[S->first[p] + k];
-                if (dashed)
+                int marks = S->st ? S->st->marks : 0;
+                if (marks == 2)
+                    ;                             /* dots only */
+                else if (dashed)
                     b_dashed(&B, P, DASH[(s->set - 1) % NDASH], c, W_HELD);
                 else
                     b_poly(&B, P, c, W_CURRENT);
+                for (size_t i = 0; marks && i < s->n; i++)
+                    if (isfinite(s->y[i]) && s->t[i] >= L->t0 && s->t[i] <= L->t1)
+                        b_disc(&B, rnd_x(L, s->t[i]), rnd_y(L, p, s->y[i]), R_MARK, c);
             }
         glScissor(a.x0, H - a.y1, a.x1 - a.x0, a.y1 - a.y0);
         b_draw(&B);
@@ -1025,14 +1036,14 @@ static int gl_pass(const Scene *S, RImg *im, char *err, size_t errlen)
     GLuint fb[2] = { 0, 0 }, rb[2] = { 0, 0 };
     unsigned char *rgba = NULL;
     if (load_fns(c, &g) != 0) {
-        seterr(err, errlen, "OpenGL framebuffer objects are not available");
+        rnd_seterr(err, errlen, "OpenGL framebuffer objects are not available");
         goto done;
     }
     GLint max_rb = 0, max_samples = 0;
     glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &max_rb);
     glGetIntegerv(GL_MAX_SAMPLES, &max_samples);
     if (W > max_rb || H > max_rb) {
-        seterr(err, errlen, "a %dx%d picture exceeds OpenGL's limit of %d px", W, H, max_rb);
+        rnd_seterr(err, errlen, "a %dx%d picture exceeds OpenGL's limit of %d px", W, H, max_rb);
         goto done;
     }
     /* 4x multisampling, unless the picture is huge */
@@ -1049,14 +1060,14 @@ static int gl_pass(const Scene *S, RImg *im, char *err, size_t errlen)
         g.RenderbufferStorageMultisample(GL_RENDERBUFFER, k == 0 ? samples : 0, GL_RGBA8, W, H);
         g.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, rb[k]);
         if (g.CheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
-            seterr(err, errlen, "cannot set up a %dx%d framebuffer (%d samples)", W, H,
+            rnd_seterr(err, errlen, "cannot set up a %dx%d framebuffer (%d samples)", W, H,
                    k == 0 ? samples : 0);
             goto done;
         }
     }
     g.BindFramebuffer(GL_FRAMEBUFFER, fb[samples > 0 ? 0 : 1]);
     if (gl_scene(S) != 0) {
-        seterr(err, errlen, "out of memory");
+        rnd_seterr(err, errlen, "out of memory");
         goto done;
     }
     if (samples > 0) {
@@ -1068,14 +1079,14 @@ static int gl_pass(const Scene *S, RImg *im, char *err, size_t errlen)
     rgba = malloc((size_t)W * (size_t)H * 4);
     im->px = malloc((size_t)W * (size_t)H * 3);
     if (!rgba || !im->px) {
-        seterr(err, errlen, "out of memory for a %dx%d picture", W, H);
+        rnd_seterr(err, errlen, "out of memory for a %dx%d picture", W, H);
         goto done;
     }
     glPixelStorei(GL_PACK_ALIGNMENT, 1);
     glReadPixels(0, 0, W, H, GL_RGBA, GL_UNSIGNED_BYTE, rgba);
     GLenum e = glGetError();
     if (e != GL_NO_ERROR) {
-        seterr(err, errlen, "OpenGL error 0x%x while drawing", (unsigned)e);
+        rnd_seterr(err, errlen, "OpenGL error 0x%x while drawing", (unsigned)e);
         goto done;
     }
     /* GL rows are bottom-up */
@@ -1109,7 +1120,7 @@ done:
 /*---- Text ----*/
 
 /* s shortened with an ellipsis to at most w px. */
-static void fit_text(RFont *f, int px, const char *s, int w, char *out, size_t n)
+void rnd_fit_text(RFont *f, int px, const char *s, int w, char *out, size_t n)
 {
     snprintf(out, n, "%s", s);
     if (rf_width(f, px, out) <= w)
@@ -1136,7 +1147,7 @@ static void text_pass(const Scene *S, RFont *f, RImg *im)
     int cx = (top.x0 + top.x1) / 2;
     char buf[512];
     if (sc->title) {
-        fit_text(f, PX_TITLE, sc->title, L->width - 20, buf, sizeof buf);
+        rnd_fit_text(f, PX_TITLE, sc->title, L->width - 20, buf, sizeof buf);
         int w = rf_width(f, PX_TITLE, buf), base = 26;
         rf_draw(f, im, PX_TITLE, cx - w / 2, base, buf, C_TEXT, 0);
     }
@@ -1182,7 +1193,7 @@ static void text_pass(const Scene *S, RFont *f, RImg *im)
         }
         if (pl->ylabel && *pl->ylabel) {
             int h = b->area.y1 - b->area.y0;
-            fit_text(f, PX_LABEL, pl->ylabel, h, buf, sizeof buf);
+            rnd_fit_text(f, PX_LABEL, pl->ylabel, h, buf, sizeof buf);
             int w = rf_width(f, PX_LABEL, buf);
             rf_draw(f, im, PX_LABEL, 12 + rf_ascent(f, PX_LABEL),
                     (b->area.y0 + b->area.y1) / 2 + w / 2,
@@ -1231,7 +1242,7 @@ static void text_pass(const Scene *S, RFont *f, RImg *im)
         int w = rf_width(f, PX_TICK, buf);
         rf_draw(f, im, PX_TICK, (int)floor(x) - w / 2 + 1, base_x, buf, C_TEXT, 0);
     }
-    const char *xl = "Time [s]";
+    const char *xl = S->st && S->st->xlabel ? S->st->xlabel : "Time [s]";
     int w = rf_width(f, PX_LABEL, xl);
     rf_draw(f, im, PX_LABEL, (bot.x0 + bot.x1) / 2 - w / 2, L->height - 10, xl, C_TEXT, 0);
 }
@@ -1317,14 +1328,20 @@ static int decorate(const Scene *S, RFont *f, RLayout *L)
 
 int rnd_draw(const RScope *sc, RImg *im, RLayout *Lout, char *err, size_t errlen)
 {
+    return rnd_draw_styled(sc, NULL, im, Lout, err, errlen);
+}
+
+int rnd_draw_styled(const RScope *sc, const RStyle *st, RImg *im, RLayout *Lout, char *err,
+                    size_t errlen)
+{
     memset(im, 0, sizeof *im);
     RFont *f = rf_open(err, errlen);
     if (!f)
         return -1;
     RLayout L;
-    Scene S = { sc, &L, NULL, NULL, NULL };
+    Scene S = { sc, st, &L, NULL, NULL, NULL };
     int rc = -1, n_ser = 0;
-    if (layout(sc, f, &L, err, errlen) != 0)
+    if (layout(sc, st, f, &L, err, errlen) != 0)
         goto done;
     S.first = calloc((size_t)sc->n_plots, sizeof *S.first);
     S.deco = calloc((size_t)sc->n_plots, sizeof *S.deco);
@@ -1334,17 +1351,17 @@ int rnd_draw(const RScope *sc, RImg *im, RLayout *Lout, char *err, size_t errlen
     }
     S.poly = calloc((size_t)n_ser + 1, sizeof *S.poly);
     if (!S.first || !S.deco || !S.poly) {
-        seterr(err, errlen, "out of memory");
+        rnd_seterr(err, errlen, "out of memory");
         goto done;
     }
     for (int p = 0; p < sc->n_plots; p++)
         for (int k = 0; k < sc->plots[p].n; k++)
             if (trace_poly(&S.poly[S.first[p] + k], &sc->plots[p].s[k], &L, p) != 0) {
-                seterr(err, errlen, "out of memory");
+                rnd_seterr(err, errlen, "out of memory");
                 goto done;
             }
     if (decorate(&S, f, &L) != 0) {
-        seterr(err, errlen, "out of memory");
+        rnd_seterr(err, errlen, "out of memory");
         goto done;
     }
     if (gl_pass(&S, im, err, errlen) != 0)
@@ -1353,7 +1370,7 @@ int rnd_draw(const RScope *sc, RImg *im, RLayout *Lout, char *err, size_t errlen
     /* the title's box, for tests: where its text was put */
     if (sc->title) {
         char buf[512];
-        fit_text(f, PX_TITLE, sc->title, L.width - 20, buf, sizeof buf);
+        rnd_fit_text(f, PX_TITLE, sc->title, L.width - 20, buf, sizeof buf);
         int w = rf_width(f, PX_TITLE, buf), cx = (L.box[0].area.x0 + L.box[0].area.x1) / 2;
         L.title = (RRect){ cx - w / 2, 26 - rf_ascent(f, PX_TITLE), cx - w / 2 + w,
                            26 + rf_descent(f, PX_TITLE) };
@@ -1376,15 +1393,21 @@ done:
 }
 
 __attribute__((visibility("default")))
-int rnd_scope_png(const RScope *sc, const char *path, char *err, size_t errlen)
+int rnd_plot_png(const RScope *sc, const RStyle *st, const char *path, char *err, size_t errlen)
 {
     RImg im;
     char msg[512];
-    if (rnd_draw(sc, &im, NULL, msg, sizeof msg) != 0) {
+    if (rnd_draw_styled(sc, st, &im, NULL, msg, sizeof msg) != 0) {
         snprintf(err, errlen, "%s: %s", path, msg);
         return -1;
     }
     int rc = rnd_png_write(path, &im, err, errlen);
     free(im.px);
     return rc;
+}
+
+__attribute__((visibility("default")))
+int rnd_scope_png(const RScope *sc, const char *path, char *err, size_t errlen)
+{
+    return rnd_plot_png(sc, NULL, path, err, errlen);
 }

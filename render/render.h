@@ -35,4 +35,33 @@ typedef struct RScope {
 int rnd_scope_png(const RScope *sc, const char *path, char *err, size_t errlen);
 typedef int (*rnd_scope_png_fn)(const RScope *, const char *, char *, size_t);
 
+/* A scope-like picture whose x axis is not time (flange sweep: measures
+ * against a parameter): the x label, and how the points are drawn. */
+typedef struct RStyle {
+    const char *xlabel;          /* NULL = "Time [s]"                          */
+    int         marks;           /* 0 lines; 1 lines and a dot at every point; 2 dots */
+} RStyle;
+
+/* rnd_scope_png in a style (NULL = the scopes'). */
+int rnd_plot_png(const RScope *sc, const RStyle *st, const char *path, char *err, size_t errlen);
+typedef int (*rnd_plot_png_fn)(const RScope *, const RStyle *, const char *, char *, size_t);
+
+/* Heat maps over a grid of two parameters (flange sweep), stacked, one per
+ * map, each with its colour scale; a cell without a value (NAN) is grey and
+ * crossed.  Cells are equally wide whatever the values, which label them. */
+typedef struct RHeat {
+    const char   *title;
+    const char   *xlabel, *ylabel;
+    int           nx, ny;
+    const double *xv, *yv;       /* the values of the columns and rows         */
+    int           n_maps;
+    const char *const *label;    /* per map: what its colour shows             */
+    const double *const *z;      /* per map: z[j * nx + i] at (xv[i], yv[j])   */
+    int           width, height; /* pixels; 0 = default                        */
+} RHeat;
+
+/* Draw the maps and write a PNG at path atomically.  0 or -1 with err. */
+int rnd_heat_png(const RHeat *h, const char *path, char *err, size_t errlen);
+typedef int (*rnd_heat_png_fn)(const RHeat *, const char *, char *, size_t);
+
 #endif
