@@ -67,6 +67,8 @@ enum {                              /* BlockType.flags                         *
     BT_SCOPE         = 1u << 4,     /* records its inputs (Scope)                  */
     BT_SUBSYSTEM     = 1u << 5,     /* expanded by the flattener, never compiled   */
     BT_REFERENCE     = 1u << 6,     /* its one physical port is the reference node */
+    BT_GOTO          = 1u << 7,     /* Goto/From: the flattener joins them by their */
+    BT_FROM          = 1u << 8,     /*   string parameter "tag" (compile.c)          */
 };
 
 typedef struct BlockType {
@@ -130,9 +132,19 @@ const char *const  *blk_plist(const BlockCtx *c, int idx, int *n);
 const char *const  *blk_plist2(const BlockCtx *c, int idx, int k, int *n);
 int                 blk_pgiven(const BlockCtx *c, int idx);       /* set in the file  */
 
+/* In .setup only: string parameter idx compiled as a scalar expression of
+ * the input vector `var` of n elements (var(1) .. var(n)) with the model's
+ * variables visible, for ex_prog_eval (src/expr.h); free with ex_prog_free.
+ * NULL after an error pointing into the text. */
+typedef struct ExProg ExProg;
+ExProg             *blk_pprog(BlockCtx *c, int idx, const char *var, int n);
+
 /*---- accessors: identity and diagnostics ----*/
 
 const char *blk_name(const BlockCtx *c);                 /* hierarchical path */
+/* A file name written in the block's diagram, resolved as that diagram's
+ * own paths are (relative to its directory); malloc'ed. */
+char       *blk_path(const BlockCtx *c, const char *name);
 /* Errors name the file, the block (and its index) and, for blk_perror, the
  * parameter.  Both return -1.  At run time they also stop the simulation. */
 int  blk_error(BlockCtx *c, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
@@ -170,6 +182,14 @@ double *blk_dx(BlockCtx *c);
 double *blk_d(BlockCtx *c);
 int    *blk_mode(BlockCtx *c);
 int     blk_nx(const BlockCtx *c);
+/* Block-private memory (history buffers, tables, compiled expressions):
+ * zeroed, kept until the model is freed, when fini (may be NULL) is called
+ * on it first.  blk_priv returns it, NULL before the allocation. */
+void   *blk_priv_alloc(BlockCtx *c, size_t size, void (*fini)(void *));
+void   *blk_priv(const BlockCtx *c);
+/* In .setup or .init: this block reads its inputs' rates (blk_in_rate) in
+ * output, derivs or zc, so the engine evaluates rates at every evaluation. */
+void    blk_use_in_rates(BlockCtx *c);
 double  blk_t(const BlockCtx *c);
 double  blk_period(const BlockCtx *c);
 int     blk_hit(const BlockCtx *c);          /* at this block's sample hit (output/update) */

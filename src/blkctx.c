@@ -62,13 +62,15 @@ const char *const *blk_plist2(const BlockCtx *c, int idx, int k, int *n)
 /*---- identity and diagnostics ----*/
 
 const char *blk_name(const BlockCtx *c) { return c->path; }
+char *blk_path(const BlockCtx *c, const char *name) { return dgm_path_rel(c->file, name); }
 
-/* "file:line:col: error: block 'P' (blocks[3]): <msg>" — at run time with the time. */
-static void report(BlockCtx *c, int warn, int idx, const char *fmt, va_list ap)
+/* "file:line:col: error: block 'P' (blocks[3]): <msg>" — at run time with the
+ * time.  The position is `at` when given, else the parameter's or the block's. */
+static void report(BlockCtx *c, int warn, int idx, const DgLoc *at, const char *fmt, va_list ap)
 {
     char msg[1024];
     vsnprintf(msg, sizeof msg, fmt, ap);
-    DgLoc loc = idx >= 0 && c->p[idx].loc.line ? c->p[idx].loc : c->loc;
+    DgLoc loc = at ? *at : idx >= 0 && c->p[idx].loc.line ? c->p[idx].loc : c->loc;
     char where[256] = "";
     if (c->m->t == c->m->t && c->m->n_steps + c->m->n_events > 0)
         snprintf(where, sizeof where, " at t = %.9g s", c->m->t);
@@ -87,7 +89,7 @@ int blk_error(BlockCtx *c, const char *fmt, ...)
 {
     va_list ap;
     va_start(ap, fmt);
-    report(c, 0, -1, fmt, ap);
+    report(c, 0, -1, NULL, fmt, ap);
     va_end(ap);
     c->m->failed = 1;
     return -1;
@@ -97,7 +99,7 @@ int blk_perror(BlockCtx *c, int idx, const char *fmt, ...)
 {
     va_list ap;
     va_start(ap, fmt);
-    report(c, 0, idx, fmt, ap);
+    report(c, 0, idx, NULL, fmt, ap);
     va_end(ap);
     c->m->failed = 1;
     return -1;
@@ -107,8 +109,46 @@ void blk_warn(BlockCtx *c, const char *fmt, ...)
 {
     va_list ap;
     va_start(ap, fmt);
-    report(c, 1, -1, fmt, ap);
+    report(c, 1, -1, NULL, fmt, ap);
     va_end(ap);
+}
+
+static int perror_at(BlockCtx *c, int idx, DgLoc at, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+static int perror_at(BlockCtx *c, int idx, DgLoc at, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    report(c, 0, idx, &at, fmt, ap);
+    va_end(ap);
+    c->m->failed = 1;
+    return -1;
+}
+
+ExProg *blk_pprog(BlockCtx *c, int idx, const char *var, int n)
+{
+    ExError e;
+    const PVal *p = &c->p[idx];
+    if (!c->scope) {
+        blk_perror(c, idx, "expressions are compiled in .setup only (library bug)");
+        return NULL;
+    }
+    ExProg *prog = ex_prog_new(c->scope, p->s, var, n, &e);
+    if (prog)
+        return prog;
+    /* the position of the character inside the JSON string (after its quote) */
+    DgLoc at = p->loc;
+    if (at.line && e.line <= 1)
+        at.col += e.col;
+    else if (at.line) {
+        at.line += e.line - 1;
+        at.col = e.col;
+    }
+    if (at.line)
+        perror_at(c, idx, at, "%s", e.msg);
+    else
+        blk_perror(c, idx, "%s (column %d of \"%s\")", e.msg, e.col, p->s);
+    return NULL;
 }
 
 /*---- ports ----*/
@@ -202,6 +242,18 @@ double *blk_dx(BlockCtx *c) { return c->m->dx + c->x_off; }
 double *blk_d(BlockCtx *c) { return c->d; }
 int *blk_mode(BlockCtx *c) { return c->mode; }
 int blk_nx(const BlockCtx *c) { return c->nx; }
+
+void *blk_priv_alloc(BlockCtx *c, size_t size, void (*fini)(void *))
+{
+    if (!c->priv) {
+        c->priv = calloc(1, size ? size : 1);
+        c->priv_fini = fini;
+    }
+    return c->priv;
+}
+
+void *blk_priv(const BlockCtx *c) { return c->priv; }
+void blk_use_in_rates(BlockCtx *c) { c->m->need_rates = 1; }
 double blk_t(const BlockCtx *c) { return c->m->t; }
 double blk_period(const BlockCtx *c) { return c->period; }
 int blk_hit(const BlockCtx *c) { return c->hit; }

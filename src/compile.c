@@ -737,6 +737,87 @@ static int connect_signals(Cx *cx, const Diagram *g, const char *prefix)
     return rc;
 }
 
+/* Goto/From tags, local to one diagram level as PLECS's and Simulink's
+ * "local" scope: a From reads the signal that drives the Goto with its tag
+ * among the blocks of the same subsystem instance (the same path prefix).
+ * The From's one input (created by its .ports) is wired to that signal.
+ * Two Gotos with one tag, a From without a Goto, a From whose input was
+ * connected by hand or whose Goto has no input are errors naming them. */
+static int same_level(const char *a, const char *b)
+{
+    const char *sa = strrchr(a, '/'), *sb = strrchr(b, '/');
+    size_t la = sa ? (size_t)(sa - a) : 0, lb = sb ? (size_t)(sb - b) : 0;
+    return la == lb && strncmp(a, b, la) == 0;
+}
+
+static const char *tag_of(const BlockCtx *b)
+{
+    for (int k = 0; k < b->type->n_params; k++)
+        if (strcmp(b->type->params[k].name, "tag") == 0)
+            return b->p[k].s ? b->p[k].s : "";
+    return "";
+}
+
+static int resolve_goto_from(Cx *cx)
+{
+    Model *m = cx->m;
+    int rc = 0;
+    for (int i = 0; i < m->n_blk; i++) {
+        BlockCtx *g = &m->blk[i];
+        if (!(g->type->flags & BT_GOTO))
+            continue;
+        for (int j = 0; j < i; j++) {
+            const BlockCtx *o = &m->blk[j];
+            if ((o->type->flags & BT_GOTO) && same_level(o->path, g->path) &&
+                strcmp(tag_of(o), tag_of(g)) == 0) {
+                berr(cx, g, g->loc, "tag '%s' is already used by Goto '%s' (blocks[%d]) at this level",
+                     tag_of(g), o->path, o->index);
+                diag_hint(cx->d, "a tag names one signal; give each Goto its own tag");
+                rc = -1;
+                break;
+            }
+        }
+    }
+    for (int i = 0; i < m->n_blk; i++) {
+        BlockCtx *f = &m->blk[i];
+        if (!(f->type->flags & BT_FROM) || f->n_in != 1)
+            continue;
+        if (f->in[0].src_blk >= 0) {
+            berr(cx, f, f->in[0].loc, "a From has no input to connect: it reads the signal of its "
+                 "Goto (tag '%s')", tag_of(f));
+            rc = -1;
+            continue;
+        }
+        const BlockCtx *g = NULL;
+        char list[512] = "";
+        for (int j = 0; j < m->n_blk && !g; j++) {
+            const BlockCtx *o = &m->blk[j];
+            if (!(o->type->flags & BT_GOTO) || !same_level(o->path, f->path))
+                continue;
+            if (strcmp(tag_of(o), tag_of(f)) == 0)
+                g = o;
+            else if (strlen(list) + strlen(tag_of(o)) + 8 < sizeof list)
+                snprintf(list + strlen(list), sizeof list - strlen(list), "%s'%s'", *list ? ", " : "",
+                         tag_of(o));
+        }
+        if (!g) {
+            berr(cx, f, f->loc, "no Goto with tag '%s' at this level (tags here: %s)", tag_of(f),
+                 *list ? list : "none");
+            diag_hint(cx->d, "Goto and From tags are local: both blocks must be in the same subsystem");
+            rc = -1;
+        } else if (g->in[0].src_blk < 0) {
+            berr(cx, f, f->loc, "its Goto '%s' (tag '%s') has no input signal", g->path, tag_of(f));
+            rc = -1;
+        } else {
+            f->in[0].src_blk = g->in[0].src_blk;
+            f->in[0].src_port = g->in[0].src_port;
+            f->in[0].loc = g->in[0].loc;
+            m->blk[g->in[0].src_blk].out[g->in[0].src_port].n_dest++;
+        }
+    }
+    return rc;
+}
+
 /*---- physical nodes ----*/
 
 static int uf_find(int *par, int k)
@@ -1155,8 +1236,10 @@ static int setup_blocks(Cx *cx)
     int rc = 0;
     for (int i = 0; i < m->n_blk; i++) {
         BlockCtx *b = &m->blk[i];
+        b->scope = cx->bscope[i];      /* for blk_pprog; subsystem scopes end with the compile */
         if (b->type->setup && b->type->setup(b) != 0)
             rc = -1;
+        b->scope = NULL;
         if (b->type->flags & BT_PHYSICAL && !b->type->stamp) {
             berr(cx, b, b->loc, "physical block without a stamp (library bug)");
             rc = -1;
@@ -1312,7 +1395,9 @@ Model *model_compile(Diagram *dg, const SetArg *set, int n_set, DiagList *d)
     for (int s = 0; s < cx.n_sub; s++)
         if (connect_signals(&cx, cx.sub[s].g, cx.sub[s].prefix) != 0)
             rc = -1;
-    if (rc || check_inputs(&cx) != 0 || infer_widths(&cx) != 0 || build_nodes(&cx) != 0)
+    if (rc || resolve_goto_from(&cx) != 0)
+        goto fail;
+    if (check_inputs(&cx) != 0 || infer_widths(&cx) != 0 || build_nodes(&cx) != 0)
         goto fail;
     if (setup_blocks(&cx) != 0 || make_scopes(&cx) != 0)
         goto fail;
@@ -1382,6 +1467,9 @@ void model_free(Model *m)
             free(b->out[k].ydot);
         }
         free(b->out);
+        if (b->priv_fini && b->priv)
+            b->priv_fini(b->priv);
+        free(b->priv);
         free(b->d);
         free(b->mode);
         free(b->node);

@@ -79,6 +79,11 @@ void     dgm_free(Diagram *g);
  * on error the file is untouched. */
 int dgm_set(const char *path, int n, char *const *assign, DiagList *d);
 
+/* rel resolved against the directory of base (a file path); malloc'ed.
+ * Every path written in a diagram (init scripts, subsystem files, data
+ * files of blocks) is resolved this way. */
+char *dgm_path_rel(const char *base, const char *rel);
+
 /*---- positions (dgm_read.c), shared with dgm_edit.c ----*/
 
 /* jansson gives no positions of values, so a second pass over the text

@@ -427,7 +427,7 @@ static int load_text(const char *path, char **text, size_t *len)
 }
 
 /* rel resolved against the directory of base (a file path). */
-static char *path_rel(const char *base, const char *rel)
+char *dgm_path_rel(const char *base, const char *rel)
 {
     const char *slash = strrchr(base, '/');
     if (rel[0] == '/' || !slash)
@@ -585,7 +585,7 @@ static void read_init(const Ctx *c, json_t *v, const DgTok *t)
             g->init_text = strdup(s);
             return;
         }
-        char *path = path_rel(g->file, s), *text = NULL;
+        char *path = dgm_path_rel(g->file, s), *text = NULL;
         size_t len;
         int e = load_text(path, &text, &len);
         if (e) {
@@ -809,7 +809,7 @@ static int same_file(const Chain *ch, const struct stat *st, const char *path)
 /* "file": the subsystem's own diagram file, read recursively. */
 static Diagram *read_sub_file(const Ctx *c, const char *who, const char *rel, DgLoc at)
 {
-    char *path = path_rel(c->g->file, rel);
+    char *path = dgm_path_rel(c->g->file, rel);
     struct stat st;
     int have = stat(path, &st) == 0;
     for (const Chain *ch = c->chain; ch; ch = ch->up) {

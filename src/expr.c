@@ -1379,41 +1379,82 @@ done:
 
 /*==== public entry points ====*/
 
+struct ExiTree {
+    Tok      *t;
+    ArenaBlk *A;
+};
+
+void exi_tree_free(ExiTree *x)
+{
+    if (!x)
+        return;
+    arena_free(&x->A);
+    free(x->t);
+    free(x);
+}
+
+ExiTree *exi_parse(const char *text, const Node **root, ExError *err)
+{
+    Tok *t;
+    err->msg[0] = 0;
+    err->line = err->col = 0;
+    *root = NULL;
+    if (!text) {
+        exi_set_err(err, 1, 1, "no expression");
+        return NULL;
+    }
+    if (lex_all(text, &t, err))
+        return NULL;
+    ExiTree *x = malloc(sizeof *x);
+    if (!x) {
+        free(t);
+        exi_set_err(err, 1, 1, "out of memory");
+        return NULL;
+    }
+    Parser P = { t, 0, text, err, NULL, 0, 0, 0 };
+    Node *n = NULL;
+    while (CUR(&P)->k == T_NL)
+        P.pos++;
+    if (CUR(&P)->k == T_EOF)
+        exi_set_err(err, CUR(&P)->line, CUR(&P)->col, "empty expression");
+    else if ((n = parse_expr(&P))) {
+        while (CUR(&P)->k == T_SEMI || CUR(&P)->k == T_NL)   /* "0.014;" as in a script */
+            P.pos++;
+        if (CUR(&P)->k != T_EOF) {
+            p_unexpected(&P, CUR(&P), CUR(&P)->k == T_ASSIGN ? " (use '==' to compare)" : NULL);
+            n = NULL;
+        }
+    }
+    x->t = t;
+    x->A = P.A;
+    if (!n) {
+        exi_tree_free(x);
+        return NULL;
+    }
+    *root = n;
+    return x;
+}
+
+int exi_eval_node(const ExScope *s, const Node *n, long end_n, ExVal *out, ExError *err)
+{
+    Ev ev = { s, err, 0 };
+    ExVal extent = { 1, (int)end_n, NULL };   /* only its size is read, by `end` */
+    EndCtx ec = { &extent, 0, 1 };
+    return eval(&ev, n, end_n >= 0 ? &ec : NULL, out);
+}
+
 int ex_eval(const ExScope *s, const char *text, ExVal *out, ExError *err)
 {
     ExError dummy;
-    Tok *t;
+    const Node *n;
     if (!err)
         err = &dummy;
-    err->msg[0] = 0;
-    err->line = err->col = 0;
     *out = EMPTY;
-    if (!text)
-        return exi_set_err(err, 1, 1, "no expression");
-    if (lex_all(text, &t, err))
+    ExiTree *x = exi_parse(text, &n, err);
+    if (!x)
         return -1;
-    Parser P = { t, 0, text, err, NULL, 0, 0, 0 };
-    int rc = -1;
-    while (CUR(&P)->k == T_NL)
-        P.pos++;
-    if (CUR(&P)->k == T_EOF) {
-        exi_set_err(err, CUR(&P)->line, CUR(&P)->col, "empty expression");
-        goto done;
-    }
-    Node *n = parse_expr(&P);
-    if (!n)
-        goto done;
-    while (CUR(&P)->k == T_SEMI || CUR(&P)->k == T_NL)   /* "0.014;" as in a script */
-        P.pos++;
-    if (CUR(&P)->k != T_EOF) {
-        p_unexpected(&P, CUR(&P), CUR(&P)->k == T_ASSIGN ? " (use '==' to compare)" : NULL);
-        goto done;
-    }
-    Ev ev = { s, err, 0 };
-    rc = eval(&ev, n, NULL, out);
-done:
-    arena_free(&P.A);
-    free(t);
+    int rc = exi_eval_node(s, n, -1, out, err);
+    exi_tree_free(x);
     return rc;
 }
 

@@ -38,6 +38,18 @@ int  ex_eval(const ExScope *s, const char *text, ExVal *out, ExError *err);
  * within the script). */
 int  ex_run(ExScope *s, const char *text, ExError *err);
 
+/* An expression compiled once for fast evaluation over a vector input
+ * named `var` of n elements (var(1) .. var(n); var alone when n is 1), the
+ * rest of its names taken from s as they are now (they become constants).
+ * The result is one number.  NULL with err (position in text) when the
+ * text is not such an expression. */
+typedef struct ExProg ExProg;
+ExProg *ex_prog_new(const ExScope *s, const char *text, const char *var, int n, ExError *err);
+/* The value for input u[0..n): no parsing, no allocation; NaN where a script
+ * would stop with an error (sqrt(-1), NaN in a logical operation). */
+double  ex_prog_eval(ExProg *p, const double *u);
+void    ex_prog_free(ExProg *p);
+
 void ex_free(ExVal *v);
 int  ex_copy(ExVal *dst, const ExVal *src);  /* 0 or -1 (out of memory) */
 /* The closest name to `name` among the scope chain's variables and the

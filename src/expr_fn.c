@@ -272,9 +272,7 @@ const char *const exi_op_text[OP_COUNT] = {
     [OP_MIN] = "min", [OP_MAX] = "max",
 };
 
-enum { BIN_OK, BIN_COMPLEX, BIN_NANLOGIC };
-
-static int binop(int op, double x, double y, double *r)
+int exi_binop(int op, double x, double y, double *r)
 {
     switch (op) {
     case T_PLUS: *r = x + y; break;
@@ -336,7 +334,7 @@ int exi_elementwise(ExError *err, int line, int col, int op, const ExVal *a,
     long n = (long)shape->rows * shape->cols;
     for (long k = 0; k < n; k++) {
         double x = na == 1 ? a->v[0] : a->v[k], y = nb == 1 ? b->v[0] : b->v[k];
-        int rc = binop(op, x, y, &out->v[k]);
+        int rc = exi_binop(op, x, y, &out->v[k]);
         if (rc == BIN_COMPLEX) {
             ex_free(out);
             return exi_set_err(err, line, col,
@@ -514,6 +512,32 @@ static int dim_arg(Ev *ev, const Node *at, const Builtin *b, const ExVal *a, int
 enum { M_SQRT, M_SIN, M_COS, M_TAN, M_ASIN, M_ACOS, M_ATAN, M_SINH, M_COSH, M_TANH,
        M_EXP, M_LOG, M_LOG10, M_LOG2, M_ABS, M_SIGN, M_FLOOR, M_CEIL, M_ROUND, M_FIX };
 
+double exi_map1(int tag, double x)
+{
+    switch (tag) {
+    case M_SQRT: return sqrt(x);
+    case M_SIN: return sin(x);
+    case M_COS: return cos(x);
+    case M_TAN: return tan(x);
+    case M_ASIN: return asin(x);
+    case M_ACOS: return acos(x);
+    case M_ATAN: return atan(x);
+    case M_SINH: return sinh(x);
+    case M_COSH: return cosh(x);
+    case M_TANH: return tanh(x);
+    case M_EXP: return exp(x);
+    case M_LOG: return log(x);
+    case M_LOG10: return log10(x);
+    case M_LOG2: return log2(x);
+    case M_ABS: return fabs(x);
+    case M_SIGN: return x > 0 ? 1 : x < 0 ? -1 : x;   /* keeps 0 and NaN */
+    case M_FLOOR: return floor(x);
+    case M_CEIL: return ceil(x);
+    case M_ROUND: return round(x);   /* halves away from zero, like MATLAB */
+    default: return trunc(x);        /* fix */
+    }
+}
+
 static int fn_map1(Ev *ev, const Node *at, const Builtin *b, ExVal *a, int na, ExVal *out)
 {
     char d[32];
@@ -531,32 +555,8 @@ static int fn_map1(Ev *ev, const Node *at, const Builtin *b, ExVal *a, int na, E
     /* the argument is ours: transform it in place */
     *out = a[0];
     a[0] = EMPTY;
-    for (long k = 0; k < n; k++) {
-        double x = out->v[k], y;
-        switch (b->tag) {
-        case M_SQRT: y = sqrt(x); break;
-        case M_SIN: y = sin(x); break;
-        case M_COS: y = cos(x); break;
-        case M_TAN: y = tan(x); break;
-        case M_ASIN: y = asin(x); break;
-        case M_ACOS: y = acos(x); break;
-        case M_ATAN: y = atan(x); break;
-        case M_SINH: y = sinh(x); break;
-        case M_COSH: y = cosh(x); break;
-        case M_TANH: y = tanh(x); break;
-        case M_EXP: y = exp(x); break;
-        case M_LOG: y = log(x); break;
-        case M_LOG10: y = log10(x); break;
-        case M_LOG2: y = log2(x); break;
-        case M_ABS: y = fabs(x); break;
-        case M_SIGN: y = x > 0 ? 1 : x < 0 ? -1 : x; break;   /* keeps 0 and NaN */
-        case M_FLOOR: y = floor(x); break;
-        case M_CEIL: y = ceil(x); break;
-        case M_ROUND: y = round(x); break;   /* halves away from zero, like MATLAB */
-        default: y = trunc(x); break;        /* fix */
-        }
-        out->v[k] = y;
-    }
+    for (long k = 0; k < n; k++)
+        out->v[k] = exi_map1(b->tag, out->v[k]);
     return 0;
 }
 
@@ -725,6 +725,20 @@ static const Builtin builtins[] = {
     { "zeros", 0, 2, fn_fill, F_ZEROS },
 };
 #define N_BUILTINS ((int)(sizeof builtins / sizeof builtins[0]))
+
+int exi_builtin_scalar(const Builtin *b, int na, int *tag)
+{
+    *tag = b->tag;
+    if (b->fn == fn_map1 && na == 1)
+        return EXI_S1;
+    if (b->fn == fn_map2 && na == 2)
+        return EXI_S2;
+    if (b->fn == fn_minmax) {
+        *tag = b->tag == R_MIN ? OP_MIN : OP_MAX;
+        return na == 2 ? EXI_S2 : EXI_SID;    /* min or max of one scalar is itself */
+    }
+    return 0;
+}
 
 const Builtin *exi_builtin_find(const char *name)
 {

@@ -134,6 +134,30 @@ struct Builtin {
 
 /* The built-in called name, or NULL. */
 const Builtin *exi_builtin_find(const char *name);
+
+/*---- scalar forms, for compiled programs (expr_prog.c) ----*/
+
+enum { BIN_OK, BIN_COMPLEX, BIN_NANLOGIC };
+/* x op y for an operator (T_ kind) or OP_ built-in: BIN_OK with *r, or why not. */
+int exi_binop(int op, double x, double y, double *r);
+/* Built-in function of one argument by its tag (see exi_builtin_scalar). */
+double exi_map1(int tag, double x);
+/* How built-in b works on na scalar arguments: EXI_S1 (exi_map1(tag, x)),
+ * EXI_S2 (exi_binop(tag, x, y)), EXI_SID (the argument itself), or 0 when it
+ * has no scalar form (zeros, size, linspace, ...). */
+enum { EXI_S1 = 1, EXI_S2, EXI_SID };
+int exi_builtin_scalar(const Builtin *b, int na, int *tag);
+
+/*---- expr.c: parsing and evaluating trees, for compiled programs ----*/
+
+typedef struct ExiTree ExiTree;
+/* One expression parsed; its root in *root, valid until exi_tree_free.
+ * NULL with err filled. */
+ExiTree *exi_parse(const char *text, const Node **root, ExError *err);
+void     exi_tree_free(ExiTree *t);
+/* Evaluate subtree n in scope s; `end` inside it stands for end_n (when
+ * end_n >= 0: the extent of the vector it indexes).  0 or -1 with err. */
+int      exi_eval_node(const ExScope *s, const Node *n, long end_n, ExVal *out, ExError *err);
 /* The 1x1 value x; 0 or -1 with the error at `at`. */
 int exi_make_scalar(Ev *ev, const Node *at, double x, ExVal *out);
 

@@ -71,6 +71,9 @@ struct BlockCtx {
     Net    *net;
     int     probe0, n_probes;    /* this block's probes in net->probe[]      */
     int     order;               /* position in the schedule                 */
+    void   *priv;                /* blk_priv_alloc, freed with the model     */
+    void  (*priv_fini)(void *);
+    const ExScope *scope;        /* its parameters' scope, during .setup only */
 };
 
 struct Model {
