@@ -18,7 +18,7 @@ ENGINE_O = $(B)/src/diag.o $(B)/src/expr.o $(B)/src/expr_fn.o $(B)/src/expr_prog
            $(B)/src/net.o $(B)/src/sim.o $(B)/src/trace.o $(B)/src/holds.o $(B)/src/measure.o \
            $(B)/src/output.o
 BLOCKS_O = $(B)/blocks/registry.o $(B)/blocks/signal.o $(B)/blocks/discrete.o \
-           $(B)/blocks/sources.o $(B)/blocks/rotational.o $(B)/blocks/translational.o \
+           $(B)/blocks/sources.o $(B)/blocks/fromfile.o $(B)/blocks/rotational.o $(B)/blocks/translational.o \
            $(B)/blocks/electrical.o $(B)/blocks/sensors.o \
            $(B)/blocks/control.o $(B)/blocks/nonlinear.o $(B)/blocks/routing.o \
            $(B)/blocks/power.o $(B)/blocks/machines.o

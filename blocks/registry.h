@@ -16,6 +16,7 @@ const char             *reg_suggest(const char *name);
 
 /* Each family file ends with a NULL-terminated table of its types. */
 extern const BlockType *const sources_blocks[];       /* blocks/sources.c   */
+extern const BlockType *const fromfile_blocks[];      /* blocks/fromfile.c  */
 extern const BlockType *const signal_blocks[];        /* blocks/signal.c    */
 extern const BlockType *const discrete_blocks[];      /* blocks/discrete.c  */
 extern const BlockType *const rotational_blocks[];    /* blocks/rotational.c */

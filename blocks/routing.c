@@ -1,7 +1,377 @@
-/* routing.c: signal routing and memory: tags, selectors, delays.
+/* routing.c: signal routing: Goto and From (tags within one subsystem
+ * level, joined by the flattener: compile.c, resolve_goto_from), Selector,
+ * and TransportDelay.
  * SPDX-License-Identifier: MIT */
-#include "registry.h"
+#include "blkutil.h"
 
-const BlockType *const routing_blocks[] = {
-    NULL,
+#include <stdlib.h>
+#include <string.h>
+
+static const PortSpec port1[] = { { "1", 0 } };
+
+/*==== Goto and From ====*/
+
+enum { TAG_TAG, TAG_NP };
+static const ParamSpec goto_par[] = {
+    { .name = "tag", .kind = PK_STRING, .deflt = NULL, .shape = PS_SCALAR, .lo = NAN, .hi = NAN,
+      .unit = "", .help = "name of the signal; the From blocks with this tag at the same level "
+      "(in the same subsystem) read it" },
 };
+static const ParamSpec from_par[] = {
+    { .name = "tag", .kind = PK_STRING, .deflt = NULL, .shape = PS_SCALAR, .lo = NAN, .hi = NAN,
+      .unit = "", .help = "tag of the Goto, at the same level, whose input this block outputs" },
+};
+_Static_assert(COUNT(goto_par) == TAG_NP && COUNT(from_par) == TAG_NP, "Goto/From parameter tables");
+
+static int tag_ports(BlockCtx *c)
+{
+    return *blk_ps(c, TAG_TAG) ? 0 : blk_perror(c, TAG_TAG, "must not be empty");
+}
+
+/* Its one input is wired by the flattener to the signal of its Goto. */
+static int from_ports(BlockCtx *c)
+{
+    if (tag_ports(c) < 0)
+        return -1;
+    blk_set_n_in(c, 1);
+    blk_set_in_name(c, 0, "goto");
+    return 0;
+}
+
+static void copy_output(BlockCtx *c)
+{
+    memcpy(blk_out(c, 0), blk_in(c, 0), (size_t)blk_out_width(c, 0) * sizeof(double));
+}
+
+static int copy_rate(BlockCtx *c)
+{
+    const double *du = blk_in_rate(c, 0);
+    if (!du)
+        return -1;
+    memcpy(blk_out_rate(c, 0), du, (size_t)blk_out_width(c, 0) * sizeof(double));
+    return 0;
+}
+
+static const BlockType bt_goto = {
+    .name = "Goto", .family = "routing",
+    .help = "sends its input to the From blocks with the same tag in this subsystem",
+    .in = port1, .n_in = 1,
+    .params = goto_par, .n_params = TAG_NP, .flags = BT_GOTO, .ports = tag_ports,
+};
+
+static const BlockType bt_from = {
+    .name = "From", .family = "routing",
+    .help = "outputs the signal of the Goto with the same tag in this subsystem",
+    .out = port1, .n_out = 1,
+    .params = from_par, .n_params = TAG_NP, .flags = BT_FROM | BT_FEEDTHROUGH,
+    .ports = from_ports, .output = copy_output, .rate = copy_rate,
+};
+
+/*==== Selector: y(k) = u(indices(k)) ====*/
+
+enum { SEL_INDICES, SEL_NP };
+static const ParamSpec sel_par[] = {
+    { .name = "indices", .kind = PK_EXPR, .deflt = NULL, .shape = PS_VECTOR, .lo = 1, .hi = NAN,
+      .unit = "", .help = "elements of the input to output, in order, counted from 1 "
+      "([3 1]: the third, then the first; repeats allowed)" },
+};
+_Static_assert(COUNT(sel_par) == SEL_NP, "Selector parameter table");
+
+static int sel_ports(BlockCtx *c)
+{
+    int n;
+    const double *ix = blk_pv(c, SEL_INDICES, &n);
+    if (n == 0)
+        return blk_perror(c, SEL_INDICES, "must not be empty");
+    for (int k = 0; k < n; k++)
+        if (!(ix[k] == floor(ix[k]) && ix[k] <= 1e9))
+            return blk_perror(c, SEL_INDICES, "element %d is %g; indices are whole numbers from 1",
+                              k + 1, ix[k]);
+    return 0;
+}
+
+static void sel_widths(BlockCtx *c)
+{
+    int n;
+    blk_pv(c, SEL_INDICES, &n);
+    blk_set_out_width(c, 0, n);
+}
+
+static int sel_setup(BlockCtx *c)
+{
+    int n, w = in_width(c, 0);
+    const double *ix = blk_pv(c, SEL_INDICES, &n);
+    if (w < 0)
+        return -1;
+    for (int k = 0; k < n; k++)
+        if (ix[k] > w)
+            return blk_perror(c, SEL_INDICES, "element %d selects element %g, but the input has "
+                              "width %d", k + 1, ix[k], w);
+    return 0;
+}
+
+static void sel_copy(BlockCtx *c, const double *u, double *y)
+{
+    int n;
+    const double *ix = blk_pv(c, SEL_INDICES, &n);
+    for (int k = 0; k < n; k++)
+        y[k] = u[(int)ix[k] - 1];
+}
+
+static void sel_output(BlockCtx *c) { sel_copy(c, blk_in(c, 0), blk_out(c, 0)); }
+
+static int sel_rate(BlockCtx *c)
+{
+    const double *du = blk_in_rate(c, 0);
+    if (!du)
+        return -1;
+    sel_copy(c, du, blk_out_rate(c, 0));
+    return 0;
+}
+
+static const BlockType bt_selector = {
+    .name = "Selector", .family = "routing",
+    .help = "picks and reorders elements of its input vector",
+    .in = port1, .n_in = 1, .out = port1, .n_out = 1,
+    .params = sel_par, .n_params = SEL_NP, .flags = BT_FEEDTHROUGH,
+    .ports = sel_ports, .widths = sel_widths, .setup = sel_setup, .output = sel_output,
+    .rate = sel_rate,
+};
+
+/*==== TransportDelay: y(t) = u(t - delay) ====*/
+
+/* The input's history is recorded where the integrator evaluates the
+ * model's derivatives (the block has one dummy state so that it is asked):
+ * every evaluation at a time earlier than recorded ones discards those (a
+ * rejected step), so the history holds the stages of accepted steps and the
+ * values after events.  At an event instant two points share the time — the
+ * values before and after — and the output jumps delay seconds later,
+ * announced with next_event and taken by `event`, so the integrator never
+ * steps across it.  Between points the output is interpolated linearly;
+ * beyond the newest (a delay shorter than the step) extrapolated from the
+ * last two.  Before start + delay it is x0.  Without delay it is the input. */
+enum { TD_DELAY, TD_X0, TD_NP };
+static const ParamSpec td_par[] = {
+    { .name = "delay", .kind = PK_EXPR, .deflt = "1", .shape = PS_SCALAR, .lo = 0, .hi = NAN,
+      .unit = "s", .help = "time by which the input is delayed" },
+    { .name = "x0", .kind = PK_EXPR, .deflt = "0", .shape = PS_VECTOR, .lo = NAN, .hi = NAN,
+      .unit = "", .help = "output until start + delay (scalar or per element)" },
+};
+_Static_assert(COUNT(td_par) == TD_NP, "TransportDelay parameter table");
+
+enum { TD_KEEP = 64 };   /* points kept before the oldest time still needed */
+
+typedef struct TdHist {
+    int     w;              /* input width */
+    double *t, *u;          /* points [head, n): times, w values each */
+    int     head, n, cap;
+    double *disc;           /* times of the jumps not yet passed on, ascending */
+    int     nd, capd;
+    double  t0;             /* start of the run (first point) */
+    int     started;
+    double  t_event;        /* the last event instant seen */
+    double  done;           /* the jumps up to this time have been passed on */
+} TdHist;
+
+static void td_fini(void *p)
+{
+    TdHist *h = p;
+    free(h->t);
+    free(h->u);
+    free(h->disc);
+}
+
+static int td_ports(BlockCtx *c)
+{
+    double d = blk_p(c, TD_DELAY);
+    return isfinite(d) ? 0 : blk_perror(c, TD_DELAY, "must be finite (got %g)", d);
+}
+
+static void td_widths(BlockCtx *c)
+{
+    int n, wu = blk_in_width(c, 0);
+    blk_pv(c, TD_X0, &n);
+    if (wu > 0 || n > 1)
+        blk_set_out_width(c, 0, wu > n ? wu : n);
+}
+
+static int td_setup(BlockCtx *c)
+{
+    int n, w = in_width(c, 0);
+    blk_pv(c, TD_X0, &n);
+    if (w < 0)
+        return -1;
+    if (n != 1 && n != w)
+        return blk_perror(c, TD_X0, "has %d elements but the input has width %d", n, w);
+    if (blk_p(c, TD_DELAY) == 0)
+        return 0;
+    blk_set_feedthrough(c, 0, 0);
+    blk_set_nx(c, 1);
+    TdHist *h = blk_priv_alloc(c, sizeof *h, td_fini);
+    if (!h)
+        return blk_error(c, "out of memory");
+    h->w = w;
+    h->t_event = h->done = -INFINITY;
+    return 0;
+}
+
+static int td_grow(BlockCtx *c, TdHist *h)
+{
+    if (h->head > 0 && h->head >= h->n / 2) {     /* slide the live part down */
+        memmove(h->t, h->t + h->head, (size_t)(h->n - h->head) * sizeof *h->t);
+        memmove(h->u, h->u + (size_t)h->head * h->w, (size_t)(h->n - h->head) * h->w * sizeof *h->u);
+        h->n -= h->head;
+        h->head = 0;
+    }
+    if (h->n < h->cap)
+        return 0;
+    int cap = h->cap ? 2 * h->cap : 256;
+    double *t = realloc(h->t, (size_t)cap * sizeof *t), *u = t ? realloc(h->u, (size_t)cap * h->w * sizeof *u) : NULL;
+    if (t)
+        h->t = t;
+    if (!t || !u)
+        return blk_error(c, "out of memory for the delay's history");
+    h->u = u;
+    h->cap = cap;
+    return 0;
+}
+
+static void td_add_disc(TdHist *h, double t)
+{
+    if (h->nd == h->capd) {
+        int cap = h->capd ? 2 * h->capd : 16;
+        double *d = realloc(h->disc, (size_t)cap * sizeof *d);
+        if (!d)
+            return;   /* the jump is then stepped across instead of located */
+        h->disc = d;
+        h->capd = cap;
+    }
+    h->disc[h->nd++] = t;
+}
+
+static int td_near(double a, double b) { return fabs(a - b) <= 1e-12 * fmax(1, fabs(b)); }
+
+/* Record u at t (see above); then forget what no later query can reach. */
+static void td_derivs(BlockCtx *c)
+{
+    TdHist *h = blk_priv(c);
+    double t = blk_t(c);
+    const double *u = blk_in(c, 0);
+    blk_dx(c)[0] = 0;
+    if (!h->started) {
+        h->started = 1;
+        h->t0 = t;
+        td_add_disc(h, t);        /* from x0 to the input, delay seconds on */
+    }
+    while (h->n > h->head && h->t[h->n - 1] > t && !(t == h->t_event && td_near(h->t[h->n - 1], t)))
+        h->n--;                   /* a rejected step's points (not the value before an event) */
+    int last = h->n - 1;
+    if (last >= h->head && (h->t[last] == t || (t == h->t_event && td_near(h->t[last], t)))) {
+        int pair = last > h->head && h->t[last - 1] == h->t[last];
+        if (t == h->t_event && !pair && memcmp(h->u + (size_t)last * h->w, u, (size_t)h->w * sizeof *u)) {
+            h->t[last] = t;       /* the value before the event, at the event's exact time */
+            if (h->nd == 0 || h->disc[h->nd - 1] < t)
+                td_add_disc(h, t);
+        } else
+            h->n--;               /* the same instant again: replace */
+    }
+    if (td_grow(c, h) < 0)
+        return;
+    h->t[h->n] = t;
+    memcpy(h->u + (size_t)h->n * h->w, u, (size_t)h->w * sizeof *u);
+    h->n++;
+    double keep = h->n - h->head > TD_KEEP ? h->t[h->n - 1 - TD_KEEP] - blk_p(c, TD_DELAY) : -INFINITY;
+    while (h->head + 1 < h->n && h->t[h->head + 1] < keep)
+        h->head++;
+}
+
+/* Element i of the input at time tq, with the side of a jump at tq chosen by
+ * whether it has been passed on. */
+static double td_at(const TdHist *h, double tq, int i)
+{
+    int lo = h->head, hi = h->n - 1;
+    if (h->n - h->head == 1 || tq <= h->t[lo])
+        return h->u[(size_t)lo * h->w + i];
+    if (tq >= h->t[hi]) {         /* beyond the newest point: extrapolate */
+        double t1 = h->t[hi - 1], t2 = h->t[hi];
+        double y1 = h->u[(size_t)(hi - 1) * h->w + i], y2 = h->u[(size_t)hi * h->w + i];
+        return t2 > t1 ? y2 + (y2 - y1) * (tq - t2) / (t2 - t1) : y2;
+    }
+    while (hi - lo > 1) {         /* t[lo] <= tq < t[hi] */
+        int mid = (lo + hi) / 2;
+        if (h->t[mid] <= tq)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    if (h->t[lo] == tq && lo > h->head && h->t[lo - 1] == tq && tq > h->done)
+        return h->u[(size_t)(lo - 1) * h->w + i];    /* before the jump */
+    double t1 = h->t[lo], t2 = h->t[hi];
+    double y1 = h->u[(size_t)lo * h->w + i], y2 = h->u[(size_t)hi * h->w + i];
+    return y1 + (y2 - y1) * (tq - t1) / (t2 - t1);
+}
+
+static void td_output(BlockCtx *c)
+{
+    int n, w = blk_out_width(c, 0);
+    const double *x0 = blk_pv(c, TD_X0, &n);
+    double *y = blk_out(c, 0), delay = blk_p(c, TD_DELAY);
+    TdHist *h = blk_priv(c);
+    if (delay == 0) {
+        memcpy(y, blk_in(c, 0), (size_t)w * sizeof *y);
+        return;
+    }
+    double tq = blk_t(c) - delay;
+    if (td_near(h->done + delay, blk_t(c)))  /* on a jump's time: exactly there */
+        tq = h->done;
+    for (int k = 0; k < h->nd; k++)
+        if (td_near(h->disc[k] + delay, blk_t(c)))
+            tq = h->disc[k];
+    int before = !h->started || tq < h->t0 || (tq == h->t0 && h->t0 > h->done);
+    for (int i = 0; i < w; i++)
+        y[i] = before ? el(x0, n, i) : td_at(h, tq, i);
+}
+
+/* Jumps reach the output delay seconds after they happened. */
+static double td_next(BlockCtx *c)
+{
+    TdHist *h = blk_priv(c);
+    double t = blk_t(c), delay = blk_p(c, TD_DELAY);
+    if (!h)
+        return INFINITY;
+    for (int k = 0; k < h->nd; k++)
+        if (h->disc[k] > h->done && h->disc[k] + delay > t)
+            return h->disc[k] + delay;
+    return INFINITY;
+}
+
+static int td_event(BlockCtx *c)
+{
+    TdHist *h = blk_priv(c);
+    if (!h)
+        return 0;
+    double t = blk_t(c), delay = blk_p(c, TD_DELAY);
+    int changed = 0, k = 0;
+    h->t_event = t;
+    for (; k < h->nd && (h->disc[k] + delay <= t || td_near(h->disc[k] + delay, t)); k++)
+        if (h->disc[k] > h->done) {
+            h->done = h->disc[k];
+            changed = 1;
+        }
+    if (k > 0) {                  /* passed on: forget them */
+        memmove(h->disc, h->disc + k, (size_t)(h->nd - k) * sizeof *h->disc);
+        h->nd -= k;
+    }
+    return changed;
+}
+
+static const BlockType bt_delay = {
+    .name = "TransportDelay", .family = "routing",
+    .help = "y(t) = u(t - delay), x0 before; jumps of the input reappear as located events",
+    .in = port1, .n_in = 1, .out = port1, .n_out = 1,
+    .params = td_par, .n_params = TD_NP, .flags = BT_FEEDTHROUGH,
+    .ports = td_ports, .widths = td_widths, .setup = td_setup, .output = td_output,
+    .derivs = td_derivs, .event = td_event, .next_event = td_next,
+};
+
+const BlockType *const routing_blocks[] = { &bt_goto, &bt_from, &bt_selector, &bt_delay, NULL };

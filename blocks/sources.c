@@ -1,16 +1,14 @@
-/* sources.c: signal sources without inputs: Constant, Step, Ramp, Sine, Clock.
+/* sources.c: signal sources without inputs: Constant, Step, Ramp, Sine, Clock,
+ * PulseGenerator, TriangleGenerator, Sawtooth (SignalFromFile: fromfile.c).
  * Every source is vector-capable: its vector parameters broadcast against
  * each other (a scalar applies to every element) and set the output width.
  * Step and Ramp change their formula at a known time: they announce it with
  * next_event and compute their output from a mode flipped in `event`, so the
  * integrator never steps across the corner.
  * SPDX-License-Identifier: MIT */
-#include "block.h"
+#include "blkutil.h"
 
 #include <string.h>
-
-/* Element i of a parameter vector of n elements that broadcasts. */
-static double el(const double *v, int n, int i) { return v[n == 1 ? 0 : i]; }
 
 /* Checks that vector parameters idx[0..n-1] broadcast (each has one element
  * or the same number as the others, none is empty); returns the common
@@ -316,4 +314,220 @@ static const BlockType clock_blk = {
     .out = clock_out, .n_out = 1, .output = clock_output, .rate = clock_rate,
 };
 
-const BlockType *const sources_blocks[] = { &constant, &step, &ramp, &sine, &clock_blk, NULL };
+/*---- periodic waves: PulseGenerator, TriangleGenerator, Sawtooth ----*/
+
+/* Period k runs from t_k = delay + k P (computed by one multiplication, so
+ * that the instants do not drift) and has two segments split at t_k + split.
+ * d[0] = k and mode[0] = segment, moved only by `event` at the instants that
+ * next_event announces; the output is computed from them, so it takes its
+ * new piece exactly there.  d[1] = 1 once located. */
+typedef struct { double P, delay, split; } Wave;
+
+static double wave_tk(const Wave *w, double k) { return w->delay + k * w->P; }
+
+static int wave_event(BlockCtx *c, const Wave *w)
+{
+    double t = blk_t(c), *d = blk_d(c), k = d[1] ? d[0] : floor((t - w->delay) / w->P);
+    while (t >= wave_tk(w, k + 1))
+        k++;
+    while (t < wave_tk(w, k))
+        k--;
+    int seg = t >= wave_tk(w, k) + w->split, changed = k != d[0] || !d[1];
+    d[0] = k;
+    d[1] = 1;
+    return set_mode(blk_mode(c), seg) | changed;
+}
+
+/* The next instant the piece changes: the split (when inside the period)
+ * or the next period. */
+static double wave_next(BlockCtx *c, const Wave *w)
+{
+    const double *d = blk_d(c);
+    if (!d[1])
+        return INFINITY;
+    double ts = wave_tk(w, d[0]) + w->split;
+    return !blk_mode(c)[0] && w->split > 0 && w->split < w->P ? ts : wave_tk(w, d[0] + 1);
+}
+
+static int wave_setup(BlockCtx *c)
+{
+    blk_set_nd(c, 2);
+    blk_set_nmode(c, 1);
+    return 0;
+}
+
+/* Time since the start of the current period. */
+static double wave_phase(BlockCtx *c, const Wave *w) { return blk_t(c) - wave_tk(w, blk_d(c)[0]); }
+
+static int positive_param(BlockCtx *c, int idx)
+{
+    double v = blk_p(c, idx);
+    return v > 0 && isfinite(v) ? 0 : blk_perror(c, idx, "must be positive and finite (got %g)", v);
+}
+
+static const PortSpec out1s[] = { { "1", 1 } };
+
+/* PulseGenerator: low before `delay`, then high for duty P at the start of
+ * every period P. */
+enum { PULSE_HIGH, PULSE_LOW, PULSE_PERIOD, PULSE_DUTY, PULSE_DELAY, PULSE_NP };
+static const ParamSpec pulse_par[] = {
+    { .name = "high", .kind = PK_EXPR, .deflt = "1", .shape = PS_SCALAR, .lo = NAN, .hi = NAN,
+      .unit = "", .help = "output during the pulse" },
+    { .name = "low", .kind = PK_EXPR, .deflt = "0", .shape = PS_SCALAR, .lo = NAN, .hi = NAN,
+      .unit = "", .help = "output between pulses and before the delay" },
+    { .name = "period", .kind = PK_EXPR, .deflt = "1", .shape = PS_SCALAR, .lo = 0, .hi = NAN,
+      .unit = "s", .help = "time from one pulse start to the next" },
+    { .name = "duty", .kind = PK_EXPR, .deflt = "0.5", .shape = PS_SCALAR, .lo = 0, .hi = 1,
+      .unit = "", .help = "fraction of the period the output is high" },
+    { .name = "delay", .kind = PK_EXPR, .deflt = "0", .shape = PS_SCALAR, .lo = 0, .hi = NAN,
+      .unit = "s", .help = "start of the first pulse" },
+};
+_Static_assert(COUNT(pulse_par) == PULSE_NP, "PulseGenerator parameter table");
+
+static Wave pulse_wave(const BlockCtx *c)
+{
+    Wave w = { blk_p(c, PULSE_PERIOD), blk_p(c, PULSE_DELAY), 0 };
+    w.split = blk_p(c, PULSE_DUTY) * w.P;
+    return w;
+}
+
+static int pulse_ports(BlockCtx *c) { return positive_param(c, PULSE_PERIOD); }
+
+static int pulse_event(BlockCtx *c)
+{
+    Wave w = pulse_wave(c);
+    return wave_event(c, &w);
+}
+
+static int pulse_high(BlockCtx *c)
+{
+    double duty = blk_p(c, PULSE_DUTY);
+    return blk_d(c)[1] && blk_d(c)[0] >= 0 && (duty >= 1 || (duty > 0 && !blk_mode(c)[0]));
+}
+
+static void pulse_output(BlockCtx *c)
+{
+    blk_out(c, 0)[0] = blk_p(c, pulse_high(c) ? PULSE_HIGH : PULSE_LOW);
+}
+
+/* A duty of 0 or 1 is constant after the delay: nothing more to announce. */
+static double pulse_next(BlockCtx *c)
+{
+    Wave w = pulse_wave(c);
+    double duty = blk_p(c, PULSE_DUTY), t = blk_t(c);
+    if (duty <= 0 || duty >= 1)
+        return w.delay > t && duty > 0 ? w.delay : INFINITY;
+    if (blk_d(c)[1] && blk_d(c)[0] < 0)     /* before the first pulse */
+        return w.delay;
+    return wave_next(c, &w);
+}
+
+static const BlockType pulse = {
+    .name = "PulseGenerator", .family = "sources",
+    .help = "rectangular pulses: 'high' for duty*period from delay + k*period, else 'low'",
+    .out = out1s, .n_out = 1, .params = pulse_par, .n_params = PULSE_NP,
+    .ports = pulse_ports, .setup = wave_setup, .output = pulse_output, .event = pulse_event,
+    .next_event = pulse_next,
+};
+
+/* TriangleGenerator and Sawtooth: from min at t_k up to max at t_k + split,
+ * back down to min at t_(k+1) (the sawtooth's split is the whole period:
+ * it jumps back). */
+enum { TRI_MIN, TRI_MAX, TRI_FREQ, TRI_DELAY, TRI_DUTY, TRI_NP };
+#define WAVE_COMMON_PAR(lo_def) \
+    { .name = "min", .kind = PK_EXPR, .deflt = lo_def, .shape = PS_SCALAR, .lo = NAN, .hi = NAN, \
+      .unit = "", .help = "lowest value, at delay + k/frequency" }, \
+    { .name = "max", .kind = PK_EXPR, .deflt = "1", .shape = PS_SCALAR, .lo = NAN, .hi = NAN, \
+      .unit = "", .help = "highest value" }, \
+    { .name = "frequency", .kind = PK_EXPR, .deflt = "1", .shape = PS_SCALAR, .lo = 0, .hi = NAN, \
+      .unit = "Hz", .help = "periods per second" }, \
+    { .name = "delay", .kind = PK_EXPR, .deflt = "0", .shape = PS_SCALAR, .lo = 0, .hi = NAN, \
+      .unit = "s", .help = "time of a minimum (the wave is periodic before it too)" }
+static const ParamSpec tri_par[] = {
+    WAVE_COMMON_PAR("-1"),
+    { .name = "duty", .kind = PK_EXPR, .deflt = "0.5", .shape = PS_SCALAR, .lo = 0, .hi = 1,
+      .unit = "", .help = "fraction of the period spent rising, strictly between 0 and 1 "
+      "(for a ramp that jumps back, use Sawtooth)" },
+};
+static const ParamSpec saw_par[] = { WAVE_COMMON_PAR("0") };
+_Static_assert(COUNT(tri_par) == TRI_NP && COUNT(saw_par) == TRI_DUTY, "wave parameter tables");
+
+static Wave tri_wave(const BlockCtx *c, int saw)
+{
+    Wave w = { 1 / blk_p(c, TRI_FREQ), blk_p(c, TRI_DELAY), 0 };
+    w.split = saw ? w.P : blk_p(c, TRI_DUTY) * w.P;
+    return w;
+}
+
+static int tri_check(BlockCtx *c, int saw)
+{
+    if (positive_param(c, TRI_FREQ) < 0)
+        return -1;
+    if (!(blk_p(c, TRI_MIN) < blk_p(c, TRI_MAX)))
+        return blk_perror(c, TRI_MAX, "%g must be above 'min' (%g)", blk_p(c, TRI_MAX), blk_p(c, TRI_MIN));
+    double duty = saw ? 0.5 : blk_p(c, TRI_DUTY);
+    if (!(duty > 0 && duty < 1))
+        return blk_perror(c, TRI_DUTY, "%g must lie strictly between 0 and 1 (for a ramp that "
+                          "jumps back, use Sawtooth)", duty);
+    return 0;
+}
+
+/* Value and slope at the current time from the located piece. */
+static double tri_value(BlockCtx *c, int saw, double *slope)
+{
+    Wave w = tri_wave(c, saw);
+    double lo = blk_p(c, TRI_MIN), span = blk_p(c, TRI_MAX) - lo, ph = wave_phase(c, &w);
+    if (!blk_mode(c)[0]) {
+        *slope = span / w.split;
+        return lo + *slope * ph;
+    }
+    *slope = -span / (w.P - w.split);
+    return lo + span + *slope * (ph - w.split);
+}
+
+#define TRI_CALLBACKS(pre, saw)                                                                  \
+    static int pre##_ports(BlockCtx *c) { return tri_check(c, saw); }                            \
+    static void pre##_output(BlockCtx *c)                                                        \
+    {                                                                                            \
+        double s;                                                                                \
+        blk_out(c, 0)[0] = tri_value(c, saw, &s);                                                \
+    }                                                                                            \
+    static int pre##_event(BlockCtx *c)                                                          \
+    {                                                                                            \
+        Wave w = tri_wave(c, saw);                                                               \
+        return wave_event(c, &w);                                                                \
+    }                                                                                            \
+    static double pre##_next(BlockCtx *c)                                                        \
+    {                                                                                            \
+        Wave w = tri_wave(c, saw);                                                               \
+        return wave_next(c, &w);                                                                 \
+    }
+TRI_CALLBACKS(tri, 0)
+TRI_CALLBACKS(saw, 1)
+
+/* The triangle is continuous: its slope is its rate (the sawtooth jumps). */
+static int tri_rate(BlockCtx *c)
+{
+    tri_value(c, 0, blk_out_rate(c, 0));
+    return 0;
+}
+
+static const BlockType triangle = {
+    .name = "TriangleGenerator", .family = "sources",
+    .help = "triangle wave between min and max, rising for duty/frequency from each minimum",
+    .out = out1s, .n_out = 1, .params = tri_par, .n_params = TRI_NP,
+    .ports = tri_ports, .setup = wave_setup, .output = tri_output, .event = tri_event,
+    .next_event = tri_next, .rate = tri_rate,
+};
+
+static const BlockType sawtooth = {
+    .name = "Sawtooth", .family = "sources",
+    .help = "ramp from min to max over each period 1/frequency, then back to min at once",
+    .out = out1s, .n_out = 1, .params = saw_par, .n_params = TRI_DUTY,
+    .ports = saw_ports, .setup = wave_setup, .output = saw_output, .event = saw_event,
+    .next_event = saw_next,
+};
+
+const BlockType *const sources_blocks[] = {
+    &constant, &step, &ramp, &sine, &clock_blk, &pulse, &triangle, &sawtooth, NULL,
+};

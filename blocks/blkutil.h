@@ -1,0 +1,94 @@
+/* blkutil.h: helpers shared by the block families of the control library
+ * (control.c, nonlinear.c, routing.c, sources.c, fromfile.c): broadcasting,
+ * sample-time parameters, input widths, and the event conventions of
+ * signal.c — the side of a threshold after an event, tied crossings.
+ * Header-only: every helper is small and static.
+ * SPDX-License-Identifier: MIT */
+#ifndef FLANGE_BLKUTIL_H
+#define FLANGE_BLKUTIL_H
+
+#include "block.h"
+
+/* Element i of a vector of n elements that broadcasts (a scalar applies to all). */
+static inline double el(const double *v, int n, int i) { return v[n == 1 ? 0 : i]; }
+
+/* Stores v in *slot; 1 if that changed it. */
+static inline int set_mode(int *slot, int v)
+{
+    int changed = *slot != v;
+    *slot = v;
+    return changed;
+}
+
+/* The side of a threshold that the signed distance g lies on over the
+ * interval after an event: its sign, or exactly on it, the sign of its rate
+ * dg.  With neither (*tie = 1, result 0) the crossing is tied: zc_tied()
+ * then reports |g| - TIE, negative at the restart and crossing zero as soon
+ * as g leaves 0 either way, so the block decides at that located instant. */
+#define TIE 1e-100
+
+static inline int side(double g, double dg, int *tie)
+{
+    *tie = 0;
+    if (g > 0) return 1;
+    if (g < 0) return -1;
+    if (dg > 0) return 1;
+    if (dg < 0) return -1;
+    *tie = 1;
+    return 0;
+}
+
+static inline double zc_tied(double g, int tie) { return tie ? fabs(g) - TIE : g; }
+
+/* d/dt of element i of input k, 0 when the rate is not known. */
+static inline double in_rate_el(const BlockCtx *c, int k, int i)
+{
+    const double *r = blk_in_rate(c, k);
+    return r ? el(r, blk_in_width(c, k), i) : 0;
+}
+
+/* Width of input k once inference is over, or -1 after an error. */
+static inline int in_width(BlockCtx *c, int k)
+{
+    int w = blk_in_width(c, k);
+    if (w > 0)
+        return w;
+    if (!blk_in_connected(c, k))
+        return blk_error(c, "input %d is not connected", k + 1);
+    return blk_error(c, "the width of input %d could not be inferred (a loop of blocks that "
+                     "inherit widths?)", k + 1);
+}
+
+/* A sample-time parameter: a period or [period offset], 0 <= offset <
+ * period.  With `continuous`, a period of 0 is allowed and means a
+ * continuous block.  0, or -1 after an error. */
+static inline int ts_param(BlockCtx *c, int idx, int continuous, double *period, double *offset)
+{
+    int n;
+    const double *v = blk_pv(c, idx, &n);
+    if (n != 1 && n != 2)
+        return blk_perror(c, idx, "has %d elements; give a period or [period offset]", n);
+    *period = v[0];
+    *offset = n == 2 ? v[1] : 0;
+    if (continuous && *period == 0 && *offset == 0)
+        return 0;
+    if (!(*period > 0) || isinf(*period))
+        return blk_perror(c, idx, "the sample period must be positive and finite%s (got %g)",
+                          continuous ? ", or 0 for continuous" : "", *period);
+    if (!(*offset >= 0 && *offset < *period))
+        return blk_perror(c, idx, "the offset %g must lie in [0, period) = [0, %g)", *offset, *period);
+    return 0;
+}
+
+/* Every element of parameter idx is finite; -1 after an error naming it. */
+static inline int all_finite(BlockCtx *c, int idx)
+{
+    int n;
+    const double *v = blk_pv(c, idx, &n);
+    for (int i = 0; i < n; i++)
+        if (!isfinite(v[i]))
+            return blk_perror(c, idx, "element %d is %g; it must be finite", i + 1, v[i]);
+    return 0;
+}
+
+#endif
