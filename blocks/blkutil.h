@@ -9,6 +9,12 @@
 
 #include "block.h"
 
+/* Has time t reached the scheduled instant te?  Instants closer than the
+ * engine's time resolution (1e-12 relative, as for sample hits) are one:
+ * an event announced a hair after the current time would be a step too
+ * short to take. */
+static inline int reached(double t, double te) { return t >= te - 1e-12 * fmax(1, fabs(te)); }
+
 /* Element i of a vector of n elements that broadcasts (a scalar applies to all). */
 static inline double el(const double *v, int n, int i) { return v[n == 1 ? 0 : i]; }
 

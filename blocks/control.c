@@ -126,9 +126,11 @@ static const BlockType bt_inv_park = {
  * Anti-windup: clamping freezes the integrator while the output is limited
  * and Ki e would drive it further; back-calculation adds Kb (y - u) to x'.
  * Continuous clamping is a sliding mode at the limit (the integrator follows
- * u = limit as long as Ki e can keep up), so there the limit is applied
- * directly and its corners are left to the step-size control; otherwise the
- * corners are located as events like Saturation's.
+ * u = limit as long as Ki e can keep up, which only the error's rate could
+ * tell), so there the freezing rule and the limit are applied directly and
+ * left to the step-size control — exact to the tolerance, at a cost that
+ * grows as 1/reltol while sliding; otherwise the limit's corners are located
+ * as events like Saturation's.
  *
  * Reset (PID): while the reset input is > 0 it is "high"; a rising/falling/
  * either edge sets the integrator to x0, "level" holds it at x0 while high.
@@ -644,7 +646,7 @@ static int pwm_on(const BlockCtx *c, int i, double t)
         return di >= 1;
     double off, on;
     pwm_edges(c, i, &off, &on);
-    return t < off || t >= on;
+    return !reached(t, off) || reached(t, on);
 }
 
 static void pwm_output(BlockCtx *c)
@@ -680,7 +682,7 @@ static double pwm_next(BlockCtx *c)
             continue;
         double off, on;
         pwm_edges(c, i, &off, &on);
-        double te = off > t ? off : on > t ? on : INFINITY;
+        double te = !reached(t, off) ? off : !reached(t, on) ? on : INFINITY;
         best = te < best ? te : best;
     }
     return best;

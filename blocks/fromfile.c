@@ -313,10 +313,17 @@ static int ff_rate(BlockCtx *c)
     return 0;
 }
 
+/* The interval of t, a time point within the time resolution counted as reached. */
+static int ff_find_reached(const Table *tb, double t)
+{
+    int j = ff_find(tb, t);
+    return j + 1 < tb->n && reached(t, tb->t[j + 1]) ? j + 1 : j;
+}
+
 static int ff_event(BlockCtx *c)
 {
     const Table *tb = blk_priv(c);
-    double j = ff_find(tb, blk_t(c));
+    double j = ff_find_reached(tb, blk_t(c));
     if (blk_d(c)[0] == j)
         return 0;
     blk_d(c)[0] = j;
@@ -329,7 +336,7 @@ static double ff_next(BlockCtx *c)
 {
     const Table *tb = blk_priv(c);
     double t = blk_t(c);
-    int j = ff_find(tb, t), out = blk_pchoice(c, FF_OUTSIDE);
+    int j = ff_find_reached(tb, t), out = blk_pchoice(c, FF_OUTSIDE);
     if (j + 1 >= tb->n)
         return INFINITY;
     if (ff_tracked(c))

@@ -340,7 +340,7 @@ static double td_next(BlockCtx *c)
     if (!h)
         return INFINITY;
     for (int k = 0; k < h->nd; k++)
-        if (h->disc[k] > h->done && h->disc[k] + delay > t)
+        if (h->disc[k] > h->done && !reached(t, h->disc[k] + delay))
             return h->disc[k] + delay;
     return INFINITY;
 }
@@ -353,7 +353,7 @@ static int td_event(BlockCtx *c)
     double t = blk_t(c), delay = blk_p(c, TD_DELAY);
     int changed = 0, k = 0;
     h->t_event = t;
-    for (; k < h->nd && (h->disc[k] + delay <= t || td_near(h->disc[k] + delay, t)); k++)
+    for (; k < h->nd && reached(t, h->disc[k] + delay); k++)
         if (h->disc[k] > h->done) {
             h->done = h->disc[k];
             changed = 1;

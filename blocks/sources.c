@@ -127,7 +127,7 @@ static void step_output(BlockCtx *c)
 
 static int step_event(BlockCtx *c)
 {
-    int on = blk_t(c) >= blk_p(c, STEP_TIME);
+    int on = reached(blk_t(c), blk_p(c, STEP_TIME));
     int *m = blk_mode(c);
     if (m[0] == on)
         return 0;
@@ -138,7 +138,7 @@ static int step_event(BlockCtx *c)
 static double step_next(BlockCtx *c)
 {
     double ts = blk_p(c, STEP_TIME);
-    return !blk_mode(c)[0] && ts > blk_t(c) ? ts : INFINITY;
+    return !blk_mode(c)[0] && !reached(blk_t(c), ts) ? ts : INFINITY;
 }
 
 /* No .rate: the output jumps, and a network source that needs the rate of
@@ -192,7 +192,7 @@ static void ramp_output(BlockCtx *c)
 
 static int ramp_event(BlockCtx *c)
 {
-    int on = blk_t(c) >= blk_p(c, RAMP_START);
+    int on = reached(blk_t(c), blk_p(c, RAMP_START));
     int *m = blk_mode(c);
     if (m[0] == on)
         return 0;
@@ -203,7 +203,7 @@ static int ramp_event(BlockCtx *c)
 static double ramp_next(BlockCtx *c)
 {
     double ts = blk_p(c, RAMP_START);
-    return !blk_mode(c)[0] && ts > blk_t(c) ? ts : INFINITY;
+    return !blk_mode(c)[0] && !reached(blk_t(c), ts) ? ts : INFINITY;
 }
 
 static int ramp_rate(BlockCtx *c)
@@ -328,11 +328,11 @@ static double wave_tk(const Wave *w, double k) { return w->delay + k * w->P; }
 static int wave_event(BlockCtx *c, const Wave *w)
 {
     double t = blk_t(c), *d = blk_d(c), k = d[1] ? d[0] : floor((t - w->delay) / w->P);
-    while (t >= wave_tk(w, k + 1))
+    while (reached(t, wave_tk(w, k + 1)))
         k++;
-    while (t < wave_tk(w, k))
+    while (!reached(t, wave_tk(w, k)))
         k--;
-    int seg = t >= wave_tk(w, k) + w->split, changed = k != d[0] || !d[1];
+    int seg = reached(t, wave_tk(w, k) + w->split), changed = k != d[0] || !d[1];
     d[0] = k;
     d[1] = 1;
     return set_mode(blk_mode(c), seg) | changed;
@@ -416,7 +416,7 @@ static double pulse_next(BlockCtx *c)
     Wave w = pulse_wave(c);
     double duty = blk_p(c, PULSE_DUTY), t = blk_t(c);
     if (duty <= 0 || duty >= 1)
-        return w.delay > t && duty > 0 ? w.delay : INFINITY;
+        return !reached(t, w.delay) && duty > 0 ? w.delay : INFINITY;
     if (blk_d(c)[1] && blk_d(c)[0] < 0)     /* before the first pulse */
         return w.delay;
     return wave_next(c, &w);
