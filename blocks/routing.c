@@ -140,16 +140,21 @@ static const BlockType bt_selector = {
 
 /*==== TransportDelay: y(t) = u(t - delay) ====*/
 
-/* The input's history is recorded where the integrator evaluates the
- * model's derivatives (the block has one dummy state so that it is asked):
- * every evaluation at a time earlier than recorded ones discards those (a
- * rejected step), so the history holds the stages of accepted steps and the
- * values after events.  At an event instant two points share the time — the
- * values before and after — and the output jumps delay seconds later,
- * announced with next_event and taken by `event`, so the integrator never
- * steps across it.  Between points the output is interpolated linearly;
- * beyond the newest (a delay shorter than the step) extrapolated from the
- * last two.  Before start + delay it is x0.  Without delay it is the input. */
+/* The input's history is taken where the integrator evaluates the
+ * zero-crossing functions (the block has one that never crosses): at the
+ * end of every accepted step and on its interpolant where it locates a
+ * root, never inside a rejected step or at a stage (stage values are not
+ * solutions).  Its states integrate the input (x' = u), so the step-size
+ * control resolves the input the delay will reproduce.  At an event instant
+ * the value before is recorded, and where the input jumps the value after
+ * follows at the same time; such a jump (and the start, where the output
+ * leaves x0) reappears delay seconds later as an event, announced with
+ * next_event and taken by `event`, so the integrator never steps across it.
+ * Between points the output is the polynomial through up to three points on
+ * either side (error ~ h^5 in the step h), none beyond another block's event
+ * instant, where the input may have a corner; beyond the newest point (a
+ * delay shorter than the step) extrapolated from the last two.  Before
+ * start + delay it is x0.  Without delay it is the input. */
 enum { TD_DELAY, TD_X0, TD_NP };
 static const ParamSpec td_par[] = {
     { .name = "delay", .kind = PK_EXPR, .deflt = "1", .shape = PS_SCALAR, .lo = 0, .hi = NAN,
@@ -159,17 +164,22 @@ static const ParamSpec td_par[] = {
 };
 _Static_assert(COUNT(td_par) == TD_NP, "TransportDelay parameter table");
 
-enum { TD_KEEP = 64 };   /* points kept before the oldest time still needed */
+enum { TD_KEEP = 64,      /* points kept before the oldest time still needed */
+       TD_SIDE = 3 };     /* interpolation points on each side of a query */
 
 typedef struct TdHist {
     int     w;              /* input width */
     double *t, *u;          /* points [head, n): times, w values each */
+    unsigned char *brk;     /* per point: taken at an event instant */
     int     head, n, cap;
-    double *disc;           /* times of the jumps not yet passed on, ascending */
+    double *disc;           /* jumps not yet passed on (and the start), ascending */
     int     nd, capd;
     double  t0;             /* start of the run (first point) */
     int     started;
     double  t_event;        /* the last event instant seen */
+    int     ev_brk;         /* it is a breakpoint of the history: an event of
+                               another block (a corner or jump of the input may be
+                               there), not this block's own passing-on */
     double  done;           /* the jumps up to this time have been passed on */
 } TdHist;
 
@@ -178,6 +188,7 @@ static void td_fini(void *p)
     TdHist *h = p;
     free(h->t);
     free(h->u);
+    free(h->brk);
     free(h->disc);
 }
 
@@ -206,7 +217,8 @@ static int td_setup(BlockCtx *c)
     if (blk_p(c, TD_DELAY) == 0)
         return 0;
     blk_set_feedthrough(c, 0, 0);
-    blk_set_nx(c, 1);
+    blk_set_nx(c, w);             /* x' = u: see above */
+    blk_set_nzc(c, 1);
     TdHist *h = blk_priv_alloc(c, sizeof *h, td_fini);
     if (!h)
         return blk_error(c, "out of memory");
@@ -219,6 +231,7 @@ static int td_grow(BlockCtx *c, TdHist *h)
 {
     if (h->head > 0 && h->head >= h->n / 2) {     /* slide the live part down */
         memmove(h->t, h->t + h->head, (size_t)(h->n - h->head) * sizeof *h->t);
+        memmove(h->brk, h->brk + h->head, (size_t)(h->n - h->head));
         memmove(h->u, h->u + (size_t)h->head * h->w, (size_t)(h->n - h->head) * h->w * sizeof *h->u);
         h->n -= h->head;
         h->head = 0;
@@ -229,15 +242,20 @@ static int td_grow(BlockCtx *c, TdHist *h)
     double *t = realloc(h->t, (size_t)cap * sizeof *t), *u = t ? realloc(h->u, (size_t)cap * h->w * sizeof *u) : NULL;
     if (t)
         h->t = t;
-    if (!t || !u)
+    if (u)
+        h->u = u;
+    unsigned char *b = u ? realloc(h->brk, (size_t)cap) : NULL;
+    if (!b)
         return blk_error(c, "out of memory for the delay's history");
-    h->u = u;
+    h->brk = b;
     h->cap = cap;
     return 0;
 }
 
 static void td_add_disc(TdHist *h, double t)
 {
+    if (h->nd > 0 && h->disc[h->nd - 1] >= t)
+        return;
     if (h->nd == h->capd) {
         int cap = h->capd ? 2 * h->capd : 16;
         double *d = realloc(h->disc, (size_t)cap * sizeof *d);
@@ -251,44 +269,83 @@ static void td_add_disc(TdHist *h, double t)
 
 static int td_near(double a, double b) { return fabs(a - b) <= 1e-12 * fmax(1, fabs(b)); }
 
-/* Record u at t (see above); then forget what no later query can reach. */
-static void td_derivs(BlockCtx *c)
+/* Record u at t.  At an event instant (at_event) a point already taken at
+ * that instant is the value before the event: if u differs, u follows it as
+ * the value after (two points at one time, both marking the instant), else
+ * it is updated.  Otherwise a point at an existing time is a repeat: the
+ * newest is updated, an older one left; anything else goes in time order.
+ * Then the points no later query can reach are forgotten. */
+static void td_record(BlockCtx *c, TdHist *h, double t, const double *u, int at_event)
 {
-    TdHist *h = blk_priv(c);
-    double t = blk_t(c);
-    const double *u = blk_in(c, 0);
-    blk_dx(c)[0] = 0;
-    if (!h->started) {
-        h->started = 1;
-        h->t0 = t;
-        td_add_disc(h, t);        /* from x0 to the input, delay seconds on */
-    }
-    while (h->n > h->head && h->t[h->n - 1] > t && !(t == h->t_event && td_near(h->t[h->n - 1], t)))
-        h->n--;                   /* a rejected step's points (not the value before an event) */
-    int last = h->n - 1;
-    if (last >= h->head && (h->t[last] == t || (t == h->t_event && td_near(h->t[last], t)))) {
-        int pair = last > h->head && h->t[last - 1] == h->t[last];
-        if (t == h->t_event && !pair && memcmp(h->u + (size_t)last * h->w, u, (size_t)h->w * sizeof *u)) {
-            h->t[last] = t;       /* the value before the event, at the event's exact time */
-            if (h->nd == 0 || h->disc[h->nd - 1] < t)
-                td_add_disc(h, t);
-        } else
-            h->n--;               /* the same instant again: replace */
-    }
-    if (td_grow(c, h) < 0)
+    size_t w = (size_t)h->w;
+    if (td_grow(c, h) < 0)        /* room for one more (may move the points down) */
         return;
+    int last = h->n - 1;
+    if (at_event && last >= h->head && td_near(h->t[last], t)) {
+        int pair = last > h->head && h->t[last - 1] == h->t[last];
+        h->t[last] = t;
+        h->brk[last] = h->ev_brk || pair;
+        if (pair || !memcmp(h->u + last * w, u, w * sizeof *u)) {
+            memcpy(h->u + last * w, u, w * sizeof *u);
+            return;
+        }
+    } else {
+        int k = last;
+        while (k >= h->head && h->t[k] > t)
+            k--;
+        if (k >= h->head && h->t[k] == t) {
+            if (k == last)
+                memcpy(h->u + last * w, u, w * sizeof *u);
+            return;
+        }
+        k++;                      /* its place: usually the end */
+        memmove(h->t + k + 1, h->t + k, (size_t)(h->n - k) * sizeof *h->t);
+        memmove(h->brk + k + 1, h->brk + k, (size_t)(h->n - k));
+        memmove(h->u + (k + 1) * w, h->u + k * w, (size_t)(h->n - k) * w * sizeof *h->u);
+        h->t[k] = t;
+        h->brk[k] = at_event && h->ev_brk;
+        memcpy(h->u + k * w, u, w * sizeof *u);
+        h->n++;
+        goto prune;
+    }
+    h->brk[h->n - 1] = 1;          /* a jump: both sides mark the instant */
     h->t[h->n] = t;
-    memcpy(h->u + (size_t)h->n * h->w, u, (size_t)h->w * sizeof *u);
+    h->brk[h->n] = 1;
+    td_add_disc(h, t);            /* and it reappears delay seconds on */
+    memcpy(h->u + (size_t)h->n * w, u, w * sizeof *u);
     h->n++;
+prune:;
     double keep = h->n - h->head > TD_KEEP ? h->t[h->n - 1 - TD_KEEP] - blk_p(c, TD_DELAY) : -INFINITY;
     while (h->head + 1 < h->n && h->t[h->head + 1] < keep)
         h->head++;
+}
+
+/* The integrator evaluates the zero-crossing functions at the end of every
+ * accepted step and where it locates roots (on its accurate interpolant),
+ * never inside a rejected step: that is where the history is taken. */
+static void td_zc(BlockCtx *c, double *g)
+{
+    TdHist *h = blk_priv(c);
+    double t = blk_t(c);
+    g[0] = 1;
+    if (h->started)
+        td_record(c, h, t, blk_in(c, 0), t == h->t_event);
+}
+
+/* Only the value after an event is taken here (stages are not solutions). */
+static void td_derivs(BlockCtx *c)
+{
+    TdHist *h = blk_priv(c);
+    memcpy(blk_dx(c), blk_in(c, 0), (size_t)h->w * sizeof(double));
+    if (h->started && blk_t(c) == h->t_event)
+        td_record(c, h, blk_t(c), blk_in(c, 0), 1);
 }
 
 /* Element i of the input at time tq, with the side of a jump at tq chosen by
  * whether it has been passed on. */
 static double td_at(const TdHist *h, double tq, int i)
 {
+
     int lo = h->head, hi = h->n - 1;
     if (h->n - h->head == 1 || tq <= h->t[lo])
         return h->u[(size_t)lo * h->w + i];
@@ -306,9 +363,44 @@ static double td_at(const TdHist *h, double tq, int i)
     }
     if (h->t[lo] == tq && lo > h->head && h->t[lo - 1] == tq && tq > h->done)
         return h->u[(size_t)(lo - 1) * h->w + i];    /* before the jump */
-    double t1 = h->t[lo], t2 = h->t[hi];
-    double y1 = h->u[(size_t)lo * h->w + i], y2 = h->u[(size_t)hi * h->w + i];
-    return y1 + (y2 - y1) * (tq - t1) / (t2 - t1);
+    /* the polynomial through up to three points on each side, none beyond
+     * an event instant (where the input may jump or have a corner), and each
+     * at least half the bracket's width from the previous one: after an
+     * event the integrator restarts with tiny steps, and points that close
+     * would make the polynomial wild */
+    int pick[2 * TD_SIDE], np = 0, left[TD_SIDE], right[TD_SIDE], nl = 0, nr = 0;
+    double gap = 0.5 * (h->t[hi] - h->t[lo]);
+    for (int prev = lo; nl < TD_SIDE - 1 && !h->brk[prev];) {
+        int j = prev - 1;
+        while (j >= h->head && !h->brk[j] && h->t[prev] - h->t[j] < gap)
+            j--;
+        if (j < h->head || h->t[prev] - h->t[j] < gap)
+            break;
+        left[nl++] = prev = j;
+    }
+    for (int prev = hi; nr < TD_SIDE - 1 && !h->brk[prev];) {
+        int j = prev + 1;
+        while (j < h->n && !h->brk[j] && h->t[j] - h->t[prev] < gap)
+            j++;
+        if (j >= h->n || h->t[j] - h->t[prev] < gap)
+            break;
+        right[nr++] = prev = j;
+    }
+    for (int k = nl - 1; k >= 0; k--)
+        pick[np++] = left[k];
+    pick[np++] = lo;
+    pick[np++] = hi;
+    for (int k = 0; k < nr; k++)
+        pick[np++] = right[k];
+    double y = 0;
+    for (int a = 0; a < np; a++) {
+        double l = 1;
+        for (int b = 0; b < np; b++)
+            if (b != a)
+                l *= (tq - h->t[pick[b]]) / (h->t[pick[a]] - h->t[pick[b]]);
+        y += l * h->u[(size_t)pick[a] * h->w + i];
+    }
+    return y;
 }
 
 static void td_output(BlockCtx *c)
@@ -345,19 +437,37 @@ static double td_next(BlockCtx *c)
     return INFINITY;
 }
 
+/* At an event instant: points beyond it (the integrator may have stepped
+ * past a root it then located) are dropped, the instant is recorded (its
+ * first pass sees the values before the event, later ones after) and
+ * announced for delay seconds on; jumps due now are passed on. */
 static int td_event(BlockCtx *c)
 {
     TdHist *h = blk_priv(c);
     if (!h)
         return 0;
     double t = blk_t(c), delay = blk_p(c, TD_DELAY);
-    int changed = 0, k = 0;
-    h->t_event = t;
-    for (; k < h->nd && reached(t, h->disc[k] + delay); k++)
+    if (!h->started) {
+        h->started = 1;
+        h->t0 = t;
+    }
+    while (h->n > h->head && h->t[h->n - 1] > t && !td_near(h->t[h->n - 1], t))
+        h->n--;
+    int changed = 0, k = 0, own = 0;
+    for (; k < h->nd && reached(t, h->disc[k] + delay); k++) {
         if (h->disc[k] > h->done) {
             h->done = h->disc[k];
             changed = 1;
         }
+        own = 1;
+    }
+    if (h->t_event != t) {
+        h->t_event = t;
+        h->ev_brk = !own;
+        if (blk_at_start(c))
+            td_add_disc(h, t);    /* from x0 to the input, delay seconds on */
+    }
+    td_record(c, h, t, blk_in(c, 0), 1);
     if (k > 0) {                  /* passed on: forget them */
         memmove(h->disc, h->disc + k, (size_t)(h->nd - k) * sizeof *h->disc);
         h->nd -= k;
@@ -371,7 +481,7 @@ static const BlockType bt_delay = {
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
     .params = td_par, .n_params = TD_NP, .flags = BT_FEEDTHROUGH,
     .ports = td_ports, .widths = td_widths, .setup = td_setup, .output = td_output,
-    .derivs = td_derivs, .event = td_event, .next_event = td_next,
+    .derivs = td_derivs, .zc = td_zc, .event = td_event, .next_event = td_next,
 };
 
 const BlockType *const routing_blocks[] = { &bt_goto, &bt_from, &bt_selector, &bt_delay, NULL };
