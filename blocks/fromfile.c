@@ -255,10 +255,19 @@ static int ff_tracked(const BlockCtx *c)
     return blk_pchoice(c, FF_INTERP) == FF_ZOH || blk_pbool(c, FF_EVENTS);
 }
 
+/* The interval for the output: the one `event` located when tracked; else
+ * found from t, but on the side of the ends that `event` decided (so that a
+ * jump at an end happens at its event, not a step early). */
 static int ff_interval(BlockCtx *c, const Table *tb)
 {
-    double j = blk_d(c)[0];
-    return ff_tracked(c) && j >= -1 ? (int)j : ff_find(tb, blk_t(c));
+    double r = blk_d(c)[0];
+    int out = blk_pchoice(c, FF_OUTSIDE), jumps = out == OUT_ZERO || out == OUT_ERROR;
+    if (r < -1 || (!ff_tracked(c) && !jumps))   /* not located yet, or nothing to locate */
+        return ff_find(tb, blk_t(c));
+    if (ff_tracked(c) || r < 0 || r >= tb->n - 1)
+        return (int)r;
+    int j = ff_find(tb, blk_t(c));
+    return j < 0 ? 0 : j > tb->n - 2 ? tb->n - 2 : j;
 }
 
 /* Output (and slope) on interval j at time t. */
@@ -266,14 +275,8 @@ static void ff_eval(BlockCtx *c, Table *tb, int j, double t, double *y, double *
 {
     int interp = blk_pchoice(c, FF_INTERP), out = blk_pchoice(c, FF_OUTSIDE), w = tb->w;
     int outside = j < 0 || j >= tb->n - 1;
-    if (outside && out == OUT_ERROR && ((j < 0 && t < tb->t[0]) || (j >= 0 && t > tb->t[tb->n - 1]))) {
-        if (!tb->reported)
-            blk_perror(c, FF_OUTSIDE, "t = %.9g s is %s the time points of '%s' (%g to %g s); "
-                       "choose hold, extrapolate or zero, or a shorter run", t,
-                       j < 0 ? "before" : "after", blk_ps(c, FF_FILE), tb->t[0], tb->t[tb->n - 1]);
-        tb->reported = 1;
-        out = OUT_ZERO;
-    }
+    if (outside && out == OUT_ERROR)   /* reported by ff_event */
+        out = OUT_HOLD;
     for (int i = 0; i < w; i++) {
         int s = j < 0 ? 0 : j > tb->n - 2 ? tb->n - 2 : j;
         const double *v0 = tb->v + (size_t)(tb->n > 1 ? s : 0) * w;
@@ -320,10 +323,19 @@ static int ff_find_reached(const Table *tb, double t)
     return j + 1 < tb->n && reached(t, tb->t[j + 1]) ? j + 1 : j;
 }
 
+/* With 'error', the run stops where it leaves the time points: at the start
+ * before the first, or at the last when the run goes on (an event is taken
+ * only before the stop time). */
 static int ff_event(BlockCtx *c)
 {
-    const Table *tb = blk_priv(c);
-    double j = ff_find_reached(tb, blk_t(c));
+    Table *tb = blk_priv(c);
+    double t = blk_t(c), j = ff_find_reached(tb, t);
+    if (blk_pchoice(c, FF_OUTSIDE) == OUT_ERROR && (j < 0 || j >= tb->n - 1) && !tb->reported) {
+        tb->reported = 1;
+        return blk_perror(c, FF_OUTSIDE, "the run %s the time points of '%s' (%g to %g s); choose "
+                          "hold, extrapolate or zero, or a shorter run", j < 0 ? "starts before" :
+                          "goes on after", blk_ps(c, FF_FILE), tb->t[0], tb->t[tb->n - 1]);
+    }
     if (blk_d(c)[0] == j)
         return 0;
     blk_d(c)[0] = j;
