@@ -136,8 +136,9 @@ ExProg *blk_pprog(BlockCtx *c, int idx, const char *var, int n)
     ExProg *prog = ex_prog_new(c->scope, p->s, var, n, &e);
     if (prog)
         return prog;
-    /* the position of the character inside the JSON string (after its quote) */
-    DgLoc at = p->loc;
+    /* the position of the character inside the JSON string (after its quote);
+     * a value from --set is not in the file */
+    DgLoc at = p->from_set ? (DgLoc){ 0, 0 } : p->loc;
     if (at.line && e.line <= 1)
         at.col += e.col;
     else if (at.line) {

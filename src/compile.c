@@ -442,6 +442,7 @@ static int eval_param(Cx *cx, BlockCtx *b, int k)
     char what[300];
     snprintf(what, sizeof what, "block '%s' (blocks[%d]): parameter '%s'", b->path, b->index, ps->name);
     pv->given = dp || ov;
+    pv->from_set = ov != NULL;
     if (dp)
         pv->loc = dp->loc;
     if (!dp && !ov && !ps->deflt) {

@@ -22,6 +22,7 @@ typedef struct PVal {            /* one evaluated parameter */
     char  **list;  int n_list;   /* PK_STRLIST; PK_STRLIST2: items below   */
     char ***list2; int *n2;      /* PK_STRLIST2: list2[k] (NULL = null)    */
     int     given;               /* written in the file or --set           */
+    int     from_set;            /* the value is --set's, not the file's   */
     DgLoc   loc;
 } PVal;
 
