@@ -32,6 +32,26 @@ gen100() {
 }
 gen100
 
+# A 10 kHz sampled loop through an Fcn (compiled once): 10^4 hits in 1 s;
+# the same loop with a Selector in its place shows what the Fcn costs.
+fcn10k() {
+    cat <<JSON
+{ "flange": 1, "name": "fcn10k", "simulation": { "stop": 1 },
+  "variables": { "Vdc": 400, "L": 1.27e-3 },
+  "blocks": [
+    { "type": "Sine", "name": "s", "amplitude": [200, 150, 3], "frequency": 120 },
+    { "type": "ZeroOrderHold", "name": "ZOH", "Ts": 1e-4 },
+    $1,
+    { "type": "UnitDelay", "name": "D", "Ts": 1e-4 },
+    { "type": "Scope", "name": "S", "inputs": ["y"] } ],
+  "signals": [ { "from": "s", "to": "ZOH" }, { "from": "ZOH", "to": "F" }, { "from": "F", "to": "D" },
+    { "from": "D", "to": "S.y" } ] }
+JSON
+}
+fcn10k '{ "type": "Fcn", "name": "F", "expr": "min(sqrt(u(1)^2 + u(2)^2), Vdc/sqrt(3)) * cos(u(3)) - u(3)*L*u(2) + atan2(u(2), u(1))" }' \
+    > build/bench/fcn10k.json
+fcn10k '{ "type": "Selector", "name": "F", "indices": 1 }' > build/bench/sel10k.json
+
 printf '%-58s %22s %10s\n' "benchmark (median of $N runs)" "wall ms" "target"
 printf '%-58s %22s %10s\n' "an empty process (/bin/true), for scale" "$(median /bin/true)" "-"
 printf '%-58s %22s %10s\n' "100-block signal model, 1 s, whole process (--no-png)" \
@@ -39,6 +59,12 @@ printf '%-58s %22s %10s\n' "100-block signal model, 1 s, whole process (--no-png
 printf '%-58s %22s %10s\n' "mechanical_domain_2, 5 s, whole process (--no-png)" \
     "$(median $F run models/mechanical_domain_2.json -o build/bench/m2 --no-png -q)" "<= 5"
 $F run models/mechanical_domain_2.json -o build/bench/m2 --no-png | tail -n 1
+printf '%-58s %22s %10s\n' "Fcn in a 10 kHz sampled loop, 1 s, whole process (--no-png)" \
+    "$(median $F run build/bench/fcn10k.json -o build/bench/fcn --no-png -q)" "-"
+printf '%-58s %22s %10s\n' "  the same loop with a Selector in place of the Fcn" \
+    "$(median $F run build/bench/sel10k.json -o build/bench/sel --no-png -q)" "-"
+printf '%-58s %22s %10s\n' "drive_cycle (1369 s of the EPA cycle), whole process" \
+    "$(median $F run models/drive_cycle.json -o build/bench/dc --no-png -q)" "< 1000"
 if [ -x build/bench_render ]; then
     build/bench_render
 fi
