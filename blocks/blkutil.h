@@ -1,7 +1,8 @@
-/* blkutil.h: helpers shared by the block families of the control library
- * (control.c, nonlinear.c, routing.c, sources.c, fromfile.c): broadcasting,
- * sample-time parameters, input widths, and the event conventions of
- * signal.c — the side of a threshold after an event, tied crossings.
+/* blkutil.h: helpers shared by the signal block families (signal.c,
+ * discrete.c, sources.c, fromfile.c, control.c, nonlinear.c, routing.c):
+ * broadcasting, sample-time parameters, input widths, rational transfer
+ * functions, and the event conventions — the side of a threshold after an
+ * event, tied crossings, instants within the time resolution.
  * Header-only: every helper is small and static.
  * SPDX-License-Identifier: MIT */
 #ifndef FLANGE_BLKUTIL_H
@@ -94,6 +95,100 @@ static inline int all_finite(BlockCtx *c, int idx)
     for (int i = 0; i < n; i++)
         if (!isfinite(v[i]))
             return blk_perror(c, idx, "element %d is %g; it must be finite", i + 1, v[i]);
+    return 0;
+}
+
+/* The output as wide as input 0, once that is known. */
+static inline void widths_like_input(BlockCtx *c)
+{
+    if (blk_in_width(c, 0) > 0)
+        blk_set_out_width(c, 0, blk_in_width(c, 0));
+}
+
+/*---- rational transfer functions: TransferFunction, DiscreteTransferFunction ----*/
+
+/* num(x)/den(x) in descending powers (of s or z) = (b0 x^n + ... + bn) /
+ * (x^n + a1 x^(n-1) + ... + an) after dividing by den[0]; in controllable
+ * canonical form per element, x_1 the highest derivative (or the newest
+ * state): x_1' = u - sum a_i x_i, x_i' = x_(i-1), y = b0 u + sum c_i x_i
+ * with c_i = b_i - a_i b0. */
+typedef struct {
+    const double *num, *den;   /* num without leading zeros */
+    int m, n;                  /* numerator length, order (states per element) */
+} RatP;
+
+static inline RatP rat_get(const BlockCtx *c, int inum, int iden)
+{
+    RatP p;
+    int nn, nd;
+    p.num = blk_pv(c, inum, &nn);
+    p.den = blk_pv(c, iden, &nd);
+    while (nn > 0 && p.num[0] == 0) {
+        p.num++;
+        nn--;
+    }
+    p.m = nn;
+    p.n = nd - 1;
+    return p;
+}
+
+static inline double rat_a(const RatP *p, int j) { return p->den[j] / p->den[0]; }
+
+/* b_j (j = 0..n) of the padded, normalised numerator. */
+static inline double rat_b(const RatP *p, int j)
+{
+    int off = p->n + 1 - p->m;
+    return j < off ? 0 : p->num[j - off] / p->den[0];
+}
+
+static inline double rat_c(const RatP *p, int i) { return rat_b(p, i) - rat_a(p, i) * rat_b(p, 0); }
+
+/* y of one element with states x[0..n). */
+static inline double rat_y(const RatP *p, const double *x, double u)
+{
+    double acc = rat_b(p, 0) * u;
+    for (int i = 1; i <= p->n; i++)
+        acc += rat_c(p, i) * x[i - 1];
+    return acc;
+}
+
+/* x_1' (or x_1 at the next sample) of one element. */
+static inline double rat_x1(const RatP *p, const double *x, double u)
+{
+    double acc = u;
+    for (int i = 1; i <= p->n; i++)
+        acc -= rat_a(p, i) * x[i - 1];
+    return acc;
+}
+
+/* x' of one element into dx[0..n) (or the states at the next sample). */
+static inline void rat_next(const RatP *p, const double *x, double u, double *dx)
+{
+    double x1 = rat_x1(p, x, u);
+    for (int i = p->n - 1; i > 0; i--)
+        dx[i] = x[i - 1];
+    if (p->n > 0)
+        dx[0] = x1;
+}
+
+/* A leading denominator coefficient that is not 0, finite coefficients, a
+ * proper function; -1 after an error. */
+static inline int rat_check(BlockCtx *c, int inum, int iden)
+{
+    int nn, nd;
+    const double *num = blk_pv(c, inum, &nn), *den = blk_pv(c, iden, &nd);
+    if (nd == 0 || den[0] == 0)
+        return blk_perror(c, iden, "the leading coefficient must be nonzero");
+    for (int i = 0; i < nd; i++)
+        if (!isfinite(den[i]))
+            return blk_perror(c, iden, "element %d is not finite", i + 1);
+    for (int i = 0; i < nn; i++)
+        if (!isfinite(num[i]))
+            return blk_perror(c, inum, "element %d is not finite", i + 1);
+    RatP p = rat_get(c, inum, iden);
+    if (p.m > nd)
+        return blk_perror(c, inum, "improper transfer function: the numerator has degree %d "
+                          "but the denominator only %d", p.m - 1, nd - 1);
     return 0;
 }
 

@@ -967,53 +967,12 @@ static const ParamSpec dtf_par[] = {
 };
 _Static_assert(COUNT(dtf_par) == DTF_NP, "DiscreteTransferFunction parameter table");
 
-typedef struct { const double *num, *den; int m, n; } DtfP;
-
-static DtfP dtf_get(const BlockCtx *c)
-{
-    DtfP p;
-    int nn, nd;
-    p.num = blk_pv(c, DTF_NUM, &nn);
-    p.den = blk_pv(c, DTF_DEN, &nd);
-    while (nn > 0 && p.num[0] == 0) {
-        p.num++;
-        nn--;
-    }
-    p.m = nn;
-    p.n = nd - 1;
-    return p;
-}
-
-/* b_j (j = 0..n) of the padded numerator and a_j of the denominator, normalised. */
-static double dtf_b(const DtfP *p, int j)
-{
-    int off = p->n + 1 - p->m;
-    return j < off ? 0 : p->num[j - off] / p->den[0];
-}
-
-static double dtf_a(const DtfP *p, int j) { return p->den[j] / p->den[0]; }
+static RatP dtf_get(const BlockCtx *c) { return rat_get(c, DTF_NUM, DTF_DEN); }
 
 static int dtf_ports(BlockCtx *c)
 {
-    int nd;
     double period = 0, offset = 0;
-    const double *den = blk_pv(c, DTF_DEN, &nd);
-    if (nd == 0 || den[0] == 0)
-        return blk_perror(c, DTF_DEN, "the leading coefficient must be nonzero");
-    if (all_finite(c, DTF_DEN) < 0 || all_finite(c, DTF_NUM) < 0 ||
-        ts_param(c, DTF_TS, 0, &period, &offset) < 0)
-        return -1;
-    DtfP p = dtf_get(c);
-    if (p.m > nd)
-        return blk_perror(c, DTF_NUM, "improper transfer function: the numerator has degree %d "
-                          "but the denominator only %d (it would need future inputs)", p.m - 1, nd - 1);
-    return 0;
-}
-
-static void dtf_widths(BlockCtx *c)
-{
-    if (blk_in_width(c, 0) > 0)
-        blk_set_out_width(c, 0, blk_in_width(c, 0));
+    return rat_check(c, DTF_NUM, DTF_DEN) < 0 ? -1 : ts_param(c, DTF_TS, 0, &period, &offset);
 }
 
 static int dtf_setup(BlockCtx *c)
@@ -1023,46 +982,34 @@ static int dtf_setup(BlockCtx *c)
     if (w < 0)
         return -1;
     ts_param(c, DTF_TS, 0, &period, &offset);
-    DtfP p = dtf_get(c);
+    RatP p = dtf_get(c);
     blk_set_nd(c, (p.n + 1) * w);
     blk_set_sample(c, period, offset);
     blk_set_feedthrough(c, 0, p.m == p.n + 1);
     return 0;
 }
 
-static double dtf_y(const DtfP *p, const double *x, double u)
-{
-    double b0 = dtf_b(p, 0), acc = b0 * u;
-    for (int i = 1; i <= p->n; i++)
-        acc += (dtf_b(p, i) - dtf_a(p, i) * b0) * x[i - 1];
-    return acc;
-}
-
 static void dtf_output(BlockCtx *c)
 {
-    DtfP p = dtf_get(c);
+    RatP p = dtf_get(c);
     int w = blk_out_width(c, 0);
     const double *d = blk_d(c), *u = blk_in(c, 0);
     double *y = blk_out(c, 0);
     for (int e = 0; e < w; e++)
-        y[e] = blk_hit(c) ? dtf_y(&p, d + e * p.n, u[e]) : d[w * p.n + e];
+        y[e] = blk_hit(c) ? rat_y(&p, d + e * p.n, u[e]) : d[w * p.n + e];
 }
 
+/* The output held, then the states shifted (rat_next reads x before writing). */
 static void dtf_update(BlockCtx *c)
 {
-    DtfP p = dtf_get(c);
+    RatP p = dtf_get(c);
     int w = blk_out_width(c, 0);
     const double *u = blk_in(c, 0);
     double *d = blk_d(c);
     for (int e = 0; e < w; e++) {
-        double *x = d + e * p.n, x1 = u[e];
-        d[w * p.n + e] = dtf_y(&p, x, u[e]);
-        for (int i = 1; i <= p.n; i++)
-            x1 -= dtf_a(&p, i) * x[i - 1];
-        for (int i = p.n - 1; i > 0; i--)
-            x[i] = x[i - 1];
-        if (p.n > 0)
-            x[0] = x1;
+        double *x = d + e * p.n;
+        d[w * p.n + e] = rat_y(&p, x, u[e]);
+        rat_next(&p, x, u[e], x);
     }
 }
 
@@ -1071,7 +1018,7 @@ static const BlockType bt_dtf = {
     .help = "sampled transfer function num(z)/den(z), applied per input element",
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
     .params = dtf_par, .n_params = DTF_NP, .flags = BT_FEEDTHROUGH,
-    .ports = dtf_ports, .widths = dtf_widths, .setup = dtf_setup,
+    .ports = dtf_ports, .widths = widths_like_input, .setup = dtf_setup,
     .output = dtf_output, .update = dtf_update,
 };
 

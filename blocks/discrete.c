@@ -5,28 +5,9 @@
  * which is kept in the discrete states.  Inputs and x0 broadcast (a scalar
  * applies to every element).
  * SPDX-License-Identifier: MIT */
-#include "block.h"
+#include "blkutil.h"
 
 #include <string.h>
-
-/* Element i of a vector of n elements that broadcasts. */
-static double el(const double *v, int n, int i) { return v[n == 1 ? 0 : i]; }
-
-/* Period and offset from parameter idx; -1 after an error. */
-static int ts_get(BlockCtx *c, int idx, double *period, double *offset)
-{
-    int n;
-    const double *v = blk_pv(c, idx, &n);
-    if (n != 1 && n != 2)
-        return blk_perror(c, idx, "has %d elements; give a period or [period offset]", n);
-    *period = v[0];
-    *offset = n == 2 ? v[1] : 0;
-    if (!(*period > 0) || isinf(*period))
-        return blk_perror(c, idx, "the sample period must be positive and finite (got %g)", *period);
-    if (!(*offset >= 0 && *offset < *period))
-        return blk_perror(c, idx, "the offset %g must lie in [0, period) = [0, %g)", *offset, *period);
-    return 0;
-}
 
 /* Width from the input and x0: the wider one once final (see signal.c). */
 static void x0_widths(BlockCtx *c, int ix0)
@@ -57,9 +38,9 @@ static int x0_check(BlockCtx *c, int ix0)
 /* Common setup: width check, nd = k * width, sample time; the width or -1. */
 static int sampled_setup(BlockCtx *c, int its, int ix0, int k)
 {
-    double period, offset;
+    double period = 0, offset = 0;
     int w = x0_check(c, ix0);
-    if (w < 0 || ts_get(c, its, &period, &offset) < 0)
+    if (w < 0 || ts_param(c, its, 0, &period, &offset) < 0)
         return -1;
     blk_set_nd(c, k * w);
     blk_set_sample(c, period, offset);
@@ -97,7 +78,7 @@ _Static_assert(COUNT(zoh_par) == ZOH_NP, "ZeroOrderHold parameter table");
 static int zoh_ports(BlockCtx *c)
 {
     double p, o;
-    return ts_get(c, ZOH_TS, &p, &o);
+    return ts_param(c, ZOH_TS, 0, &p, &o);
 }
 
 static void zoh_widths(BlockCtx *c) { x0_widths(c, ZOH_X0); }
@@ -150,7 +131,7 @@ _Static_assert(COUNT(ud_par) == UD_NP, "UnitDelay parameter table");
 static int ud_ports(BlockCtx *c)
 {
     double p, o;
-    return ts_get(c, UD_TS, &p, &o);
+    return ts_param(c, UD_TS, 0, &p, &o);
 }
 
 static void ud_widths(BlockCtx *c) { x0_widths(c, UD_X0); }
@@ -212,7 +193,7 @@ _Static_assert(COUNT(di_par) == DI_NP, "DiscreteIntegrator parameter table");
 static int di_ports(BlockCtx *c)
 {
     double p, o;
-    return ts_get(c, DI_TS, &p, &o);
+    return ts_param(c, DI_TS, 0, &p, &o);
 }
 
 static void di_widths(BlockCtx *c) { x0_widths(c, DI_X0); }

@@ -13,35 +13,13 @@
  * says which side the next interval lies on; otherwise the crossing is marked
  * tied (see side()).
  * SPDX-License-Identifier: MIT */
-#include "block.h"
+#include "blkutil.h"
 
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 /*==== helpers ====*/
-
-/* Element i of a vector of n elements that broadcasts. */
-static double el(const double *v, int n, int i) { return v[n == 1 ? 0 : i]; }
-
-/* d/dt of element i of input k, 0 when the rate is not known. */
-static double in_rate_el(const BlockCtx *c, int k, int i)
-{
-    const double *r = blk_in_rate(c, k);
-    return r ? el(r, blk_in_width(c, k), i) : 0;
-}
-
-/* Width of input k once inference is over, or -1 after an error. */
-static int in_width(BlockCtx *c, int k)
-{
-    int w = blk_in_width(c, k);
-    if (w > 0)
-        return w;
-    if (!blk_in_connected(c, k))
-        return blk_error(c, "input %d is not connected", k + 1);
-    return blk_error(c, "the width of input %d could not be inferred (a loop of blocks that "
-                     "inherit widths?)", k + 1);
-}
 
 /* Element-wise width inference over inputs 0..n_in-1 and the vector
  * parameters pidx[0..np-1].  The engine copies an input's width once and
@@ -106,35 +84,6 @@ static int ew_check(BlockCtx *c, int n_in, const int *pidx, const char *const *p
 static int ew_setup(BlockCtx *c, int n_in, const int *pidx, const char *const *pname, int np)
 {
     return ew_check(c, n_in, pidx, pname, np) < 0 ? -1 : 0;
-}
-
-/* The side of a threshold that the signed distance g lies on over the
- * interval after an event: its sign, or exactly on it, the sign of its rate
- * dg.  With neither (*tie = 1, result 0) the zero crossing is tied: zc_tied()
- * then reports |g| - TIE, nonzero at the restart and crossing zero as soon
- * as g leaves 0 either way, so the block decides at that located instant.
- * TIE is tiny, yet its products with ordinary zc values stay nonzero. */
-#define TIE 1e-100
-
-static int side(double g, double dg, int *tie)
-{
-    *tie = 0;
-    if (g > 0) return 1;
-    if (g < 0) return -1;
-    if (dg > 0) return 1;
-    if (dg < 0) return -1;
-    *tie = 1;
-    return 0;
-}
-
-static double zc_tied(double g, int tie) { return tie ? fabs(g) - TIE : g; }
-
-/* Stores v in *slot; 1 if that changed it. */
-static int set_mode(int *slot, int v)
-{
-    int changed = *slot != v;
-    *slot = v;
-    return changed;
 }
 
 static const PortSpec port1[] = { { "1", 0 } };
@@ -1199,64 +1148,15 @@ static const ParamSpec tf_par[] = {
 };
 _Static_assert(COUNT(tf_par) == TF_NP, "TransferFunction parameter table");
 
-typedef struct {
-    const double *num, *den;   /* num without leading zeros */
-    int m, n;                  /* numerator length, order (states per element) */
-} TfP;
-
-static TfP tf_get(const BlockCtx *c)
-{
-    TfP p;
-    int nn, nd;
-    p.num = blk_pv(c, TF_NUM, &nn);
-    p.den = blk_pv(c, TF_DEN, &nd);
-    while (nn > 0 && p.num[0] == 0) {
-        p.num++;
-        nn--;
-    }
-    p.m = nn;
-    p.n = nd - 1;
-    return p;
-}
-
-/* b_j (j = 0..n) of the padded, normalised numerator. */
-static double tf_b(const TfP *p, int j)
-{
-    int off = p->n + 1 - p->m;
-    return j < off ? 0 : p->num[j - off] / p->den[0];
-}
-
-static int tf_ports(BlockCtx *c)
-{
-    int nn, nd;
-    const double *num = blk_pv(c, TF_NUM, &nn), *den = blk_pv(c, TF_DEN, &nd);
-    if (nd == 0 || den[0] == 0)
-        return blk_perror(c, TF_DEN, "the leading coefficient must be nonzero");
-    for (int i = 0; i < nd; i++)
-        if (!isfinite(den[i]))
-            return blk_perror(c, TF_DEN, "element %d is not finite", i + 1);
-    for (int i = 0; i < nn; i++)
-        if (!isfinite(num[i]))
-            return blk_perror(c, TF_NUM, "element %d is not finite", i + 1);
-    TfP p = tf_get(c);
-    if (p.m > nd)
-        return blk_perror(c, TF_NUM, "improper transfer function: the numerator has degree %d "
-                          "but the denominator only %d", p.m - 1, nd - 1);
-    return 0;
-}
-
-static void tf_widths(BlockCtx *c)
-{
-    if (blk_in_width(c, 0) > 0)
-        blk_set_out_width(c, 0, blk_in_width(c, 0));
-}
+static RatP tf_get(const BlockCtx *c) { return rat_get(c, TF_NUM, TF_DEN); }
+static int tf_ports(BlockCtx *c) { return rat_check(c, TF_NUM, TF_DEN); }
 
 static int tf_setup(BlockCtx *c)
 {
     int w = in_width(c, 0), n0;
     if (w < 0)
         return -1;
-    TfP p = tf_get(c);
+    RatP p = tf_get(c);
     const double *x0 = blk_pv(c, TF_X0, &n0);
     for (int i = 0; p.n == 0 && i < n0; i++)
         if (x0[i] != 0)
@@ -1283,54 +1183,36 @@ static int tf_init(BlockCtx *c)
 
 static void tf_output(BlockCtx *c)
 {
-    TfP p = tf_get(c);
+    RatP p = tf_get(c);
     const double *x = blk_x(c), *u = blk_in(c, 0);
-    double *y = blk_out(c, 0), b0 = tf_b(&p, 0);
-    for (int e = 0, w = blk_out_width(c, 0); e < w; e++) {
-        double acc = b0 * u[e];
-        for (int i = 1; i <= p.n; i++)
-            acc += (tf_b(&p, i) - p.den[i] / p.den[0] * b0) * x[e * p.n + i - 1];
-        y[e] = acc;
-    }
-}
-
-/* x' of element e into dx[0..n). */
-static void tf_xdot(const TfP *p, const double *x, double u, double *dx)
-{
-    double acc = u;
-    for (int i = 1; i <= p->n; i++)
-        acc -= p->den[i] / p->den[0] * x[i - 1];
-    for (int i = p->n - 1; i > 0; i--)
-        dx[i] = x[i - 1];
-    if (p->n > 0)
-        dx[0] = acc;
+    double *y = blk_out(c, 0);
+    for (int e = 0, w = blk_out_width(c, 0); e < w; e++)
+        y[e] = rat_y(&p, x + e * p.n, u[e]);
 }
 
 static void tf_derivs(BlockCtx *c)
 {
-    TfP p = tf_get(c);
+    RatP p = tf_get(c);
     const double *x = blk_x(c), *u = blk_in(c, 0);
     double *dx = blk_dx(c);
     for (int e = 0, w = blk_out_width(c, 0); e < w; e++)
-        tf_xdot(&p, x + e * p.n, u[e], dx + e * p.n);
+        rat_next(&p, x + e * p.n, u[e], dx + e * p.n);
 }
 
 /* y' = C x' + D u' (x'_1 from the state equation, x'_i = x_(i-1)); needs u'
  * only with direct feedthrough. */
 static int tf_rate(BlockCtx *c)
 {
-    TfP p = tf_get(c);
+    RatP p = tf_get(c);
     const double *x = blk_x(c), *u = blk_in(c, 0), *du = blk_in_rate(c, 0);
-    double *r = blk_out_rate(c, 0), b0 = tf_b(&p, 0);
+    double *r = blk_out_rate(c, 0), b0 = rat_b(&p, 0);
     if (b0 != 0 && !du)
         return -1;
     for (int e = 0, w = blk_out_width(c, 0); e < w; e++) {
         const double *xe = x + e * p.n;
-        double acc = b0 != 0 ? b0 * du[e] : 0, dx1 = u[e];
+        double acc = b0 != 0 ? b0 * du[e] : 0, dx1 = rat_x1(&p, xe, u[e]);
         for (int i = 1; i <= p.n; i++)
-            dx1 -= p.den[i] / p.den[0] * xe[i - 1];
-        for (int i = 1; i <= p.n; i++)
-            acc += (tf_b(&p, i) - p.den[i] / p.den[0] * b0) * (i == 1 ? dx1 : xe[i - 2]);
+            acc += rat_c(&p, i) * (i == 1 ? dx1 : xe[i - 2]);
         r[e] = acc;
     }
     return 0;
@@ -1341,7 +1223,7 @@ static const BlockType bt_tf = {
     .help = "continuous transfer function num(s)/den(s), applied per input element",
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
     .params = tf_par, .n_params = TF_NP,
-    .ports = tf_ports, .widths = tf_widths, .setup = tf_setup, .init = tf_init,
+    .ports = tf_ports, .widths = widths_like_input, .setup = tf_setup, .init = tf_init,
     .output = tf_output, .derivs = tf_derivs, .rate = tf_rate,
 };
 
