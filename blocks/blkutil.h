@@ -98,6 +98,18 @@ static inline int all_finite(BlockCtx *c, int idx)
     return 0;
 }
 
+/* The output as wide as input 0 or vector parameter ix0 (an initial
+ * value), the wider one, once final. */
+static inline void x0_widths(BlockCtx *c, int ix0)
+{
+    int n, wu = blk_in_width(c, 0);
+    blk_pv(c, ix0, &n);
+    if (blk_out_width(c, 0) > 0)
+        return;
+    if (n > 1 || wu > 0)
+        blk_set_out_width(c, 0, n > wu ? n : wu);
+}
+
 /* The output as wide as input 0, once that is known. */
 static inline void widths_like_input(BlockCtx *c)
 {

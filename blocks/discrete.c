@@ -9,17 +9,6 @@
 
 #include <string.h>
 
-/* Width from the input and x0: the wider one once final (see signal.c). */
-static void x0_widths(BlockCtx *c, int ix0)
-{
-    int n, wu = blk_in_width(c, 0);
-    blk_pv(c, ix0, &n);
-    if (blk_out_width(c, 0) > 0)
-        return;
-    if (n > 1 || wu > 0)
-        blk_set_out_width(c, 0, n > wu ? n : wu);
-}
-
 /* Common width of the input and x0, or -1 after an error naming both. */
 static int x0_check(BlockCtx *c, int ix0)
 {

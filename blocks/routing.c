@@ -1,6 +1,6 @@
 /* routing.c: signal routing: Goto and From (tags within one subsystem
  * level, joined by the flattener: compile.c, resolve_goto_from), Selector,
- * and TransportDelay.
+ * and the delays TransportDelay and Memory.
  * SPDX-License-Identifier: MIT */
 #include "blkutil.h"
 
@@ -198,13 +198,7 @@ static int td_ports(BlockCtx *c)
     return isfinite(d) ? 0 : blk_perror(c, TD_DELAY, "must be finite (got %g)", d);
 }
 
-static void td_widths(BlockCtx *c)
-{
-    int n, wu = blk_in_width(c, 0);
-    blk_pv(c, TD_X0, &n);
-    if (wu > 0 || n > 1)
-        blk_set_out_width(c, 0, wu > n ? wu : n);
-}
+static void td_widths(BlockCtx *c) { x0_widths(c, TD_X0); }
 
 static int td_setup(BlockCtx *c)
 {
@@ -484,4 +478,111 @@ static const BlockType bt_delay = {
     .derivs = td_derivs, .zc = td_zc, .event = td_event, .next_event = td_next,
 };
 
-const BlockType *const routing_blocks[] = { &bt_goto, &bt_from, &bt_selector, &bt_delay, NULL };
+/*==== Memory: the input of the previous major time step ====*/
+
+/* As TransportDelay, the block learns of the integrator's accepted steps
+ * where the zero-crossing functions are evaluated (one that never crosses):
+ * at the end t_n of step n its output moves on, from t_n on and through the
+ * next step, to the input at t_(n-1); before t_n (the recorder samples the
+ * step just taken) it stays the input at t_(n-2).  The input at t_n is
+ * taken where the engine evaluates the derivatives at t_n after the step
+ * (its one dummy state), so that it already sees this output.  Evaluations
+ * at earlier times (a root being located) are not steps; when an event is
+ * located inside the last step, the event instant is that step's end.  x0
+ * until the second step. */
+enum { MEM_X0, MEM_NP };
+static const ParamSpec mem_par[] = {
+    { .name = "x0", .kind = PK_EXPR, .deflt = "0", .shape = PS_VECTOR, .lo = NAN, .hi = NAN,
+      .unit = "", .help = "output during the first major time step (scalar or per element)" },
+};
+_Static_assert(COUNT(mem_par) == MEM_NP, "Memory parameter table");
+
+typedef struct MemSt {
+    int     w;
+    double  t_last;     /* the last accepted step's end (or event instant) */
+    double *u_last;     /* the input there */
+    double *held;       /* the output from t_last on: the input one step before */
+    double *before;     /* the output before t_last */
+} MemSt;
+
+static void mem_fini(void *p)
+{
+    MemSt *s = p;
+    free(s->u_last);
+    free(s->held);
+    free(s->before);
+}
+
+static void mem_widths(BlockCtx *c) { x0_widths(c, MEM_X0); }
+
+static int mem_setup(BlockCtx *c)
+{
+    int n, w = in_width(c, 0);
+    const double *x0 = blk_pv(c, MEM_X0, &n);
+    if (w < 0)
+        return -1;
+    if (n != 1 && n != w)
+        return blk_perror(c, MEM_X0, "has %d elements but the input has width %d", n, w);
+    blk_set_feedthrough(c, 0, 0);
+    blk_set_nx(c, 1);
+    blk_set_nzc(c, 1);
+    MemSt *s = blk_priv_alloc(c, sizeof *s, mem_fini);
+    if (!s || !(s->u_last = malloc((size_t)w * sizeof *s->u_last)) ||
+        !(s->held = malloc((size_t)w * sizeof *s->held)) || !(s->before = malloc((size_t)w * sizeof *s->before)))
+        return blk_error(c, "out of memory");
+    s->w = w;
+    s->t_last = -INFINITY;
+    for (int i = 0; i < w; i++)
+        s->before[i] = s->held[i] = s->u_last[i] = el(x0, n, i);
+    return 0;
+}
+
+static void mem_output(BlockCtx *c)
+{
+    const MemSt *s = blk_priv(c);
+    memcpy(blk_out(c, 0), blk_t(c) >= s->t_last ? s->held : s->before, (size_t)s->w * sizeof *s->held);
+}
+
+/* A later time is the end of a new step: the output moves on by one. */
+static void mem_zc(BlockCtx *c, double *g)
+{
+    MemSt *s = blk_priv(c);
+    double t = blk_t(c);
+    g[0] = 1;
+    if (t > s->t_last && s->t_last > -INFINITY) {
+        memcpy(s->before, s->held, (size_t)s->w * sizeof *s->held);
+        memcpy(s->held, s->u_last, (size_t)s->w * sizeof *s->held);
+        s->t_last = t;
+    }
+}
+
+/* The input at the step's end, with the output already moved on. */
+static void mem_derivs(BlockCtx *c)
+{
+    MemSt *s = blk_priv(c);
+    blk_dx(c)[0] = 0;
+    if (blk_t(c) == s->t_last)
+        memcpy(s->u_last, blk_in(c, 0), (size_t)s->w * sizeof *s->u_last);
+}
+
+/* At the start, or at an event located before the last step's end. */
+static int mem_event(BlockCtx *c)
+{
+    MemSt *s = blk_priv(c);
+    if (blk_t(c) < s->t_last || s->t_last == -INFINITY)
+        s->t_last = blk_t(c);
+    return 0;
+}
+
+static const BlockType bt_memory = {
+    .name = "Memory", .family = "routing",
+    .help = "the input of the previous major time step (x0 during the first); no direct feedthrough",
+    .in = port1, .n_in = 1, .out = port1, .n_out = 1,
+    .params = mem_par, .n_params = MEM_NP, .flags = BT_FEEDTHROUGH,
+    .widths = mem_widths, .setup = mem_setup, .output = mem_output, .derivs = mem_derivs,
+    .zc = mem_zc, .event = mem_event,
+};
+
+const BlockType *const routing_blocks[] = {
+    &bt_goto, &bt_from, &bt_selector, &bt_delay, &bt_memory, NULL,
+};

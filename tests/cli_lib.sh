@@ -28,7 +28,7 @@ below() { if awk -v a="$2" -v b="$3" 'BEGIN { exit !(a < b) }'; then ok; else ba
 # --- every new block describes itself
 for b in Clarke InverseClarke Park InversePark PID PI SymmetricalPWM StateSpace DiscreteStateSpace \
          DiscreteTransferFunction Derivative MinMax Fcn Lookup1D Lookup2D DeadZone Relay RateLimiter \
-         LogicalOperator Goto From Selector TransportDelay PulseGenerator TriangleGenerator Sawtooth \
+         LogicalOperator Goto From Selector TransportDelay Memory PulseGenerator TriangleGenerator Sawtooth \
          SignalFromFile; do
     expect 0 "blocks $b" -- $F blocks $b; has "blocks $b" "$b ("
 done

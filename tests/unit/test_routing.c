@@ -1,7 +1,8 @@
 /* test_routing.c: Goto/From (local to a subsystem level, and their errors
- * naming the blocks), Selector, and TransportDelay: a delayed sine, a
- * delayed step (the jump located delay seconds later), and the delay
- * differential equation x' = -x(t - 1) against its solution by steps.
+ * naming the blocks), Selector, TransportDelay (a delayed sine, a delayed
+ * step — the jump located delay seconds later — and the delay differential
+ * equation x' = -x(t - 1) against its solution by steps), and Memory (one
+ * major step late, breaking an algebraic loop).
  * SPDX-License-Identifier: MIT */
 #include "minitest.h"
 #include "runmodel.h"
@@ -141,6 +142,56 @@ static void test_delay_feedback(void)
     rm_free(m);
 }
 
+/*---- Memory ----*/
+
+/* Memory of the clock: its output takes, one step late, the times of the
+ * integrator's accepted steps — each value is a recorded step end, they
+ * increase, and one of them goes by per step.  In a loop it breaks the
+ * algebraic loop: x = sin 5t + x(previous step)/2, checked step by step. */
+static void test_memory(void)
+{
+    Model *m = lt_run(HEAD(1, 1e-6)
+        "    { \"type\": \"Clock\", \"name\": \"t\" },\n"
+        "    { \"type\": \"Memory\", \"name\": \"M\", \"x0\": -1 },\n"
+        "    { \"type\": \"Sine\", \"name\": \"s\", \"frequency\": 5 },\n"
+        "    { \"type\": \"Sum\", \"name\": \"x\", \"signs\": \"++\" },\n"
+        "    { \"type\": \"Memory\", \"name\": \"L\" },\n"
+        "    { \"type\": \"Gain\", \"name\": \"k\", \"K\": 0.5 },\n"
+        "    { \"type\": \"Scope\", \"name\": \"S\", \"inputs\": [\"m\", \"x\"] }\n"
+        "  ],\n  \"signals\": [ { \"from\": \"t\", \"to\": \"M\" }, { \"from\": \"M\", \"to\": \"S.m\" },\n"
+        "    { \"from\": \"s\", \"to\": \"x.1\" }, { \"from\": \"x\", \"to\": [\"L\", \"S.x\"] },\n"
+        "    { \"from\": \"L\", \"to\": \"k\" }, { \"from\": \"k\", \"to\": \"x.2\" } ] }\n");
+    if (!m)
+        return;
+    Col y = lt_col(m, "S", "m"), x = lt_col(m, "S", "x");
+    double *ends = malloc((y.n + 1) * sizeof *ends);
+    int ne = 0, bad = 0;
+    for (size_t i = 0; i < y.n; i++) {
+        bad += !(y.y[i] < y.t[i]);                       /* always a time already past */
+        if (y.y[i] != -1 && (ne == 0 || y.y[i] != ends[ne - 1])) {
+            bad += ne > 0 && !(y.y[i] > ends[ne - 1]);
+            ends[ne++] = y.y[i];
+        }
+    }
+    for (int k = 0; k < ne; k++) {                      /* each one a recorded sample time */
+        int found = 0;
+        for (size_t i = 0; i < y.n && !found; i++)
+            found = y.t[i] == ends[k];
+        bad += !found;
+    }
+    CHECK(bad == 0);
+    CHECK(ne >= m->n_steps - 2 && ne <= m->n_steps);   /* one per step (the last two still to come) */
+    double e = 0;                                       /* x at step end k+1 from x at step end k */
+    for (int k = 0; k + 1 < ne; k++)
+        e = fmax(e, fabs(lt_at(&x, ends[k + 1]) - (sin(5 * ends[k + 1]) + 0.5 * lt_at(&x, ends[k]))));
+    CHECK(ne > 10);
+    CHECK_NEAR(e, 0, 1e-12);
+    free(ends);
+    col_free(&y);
+    col_free(&x);
+    rm_free(m);
+}
+
 /*---- errors ----*/
 
 #define EHEAD "{ \"flange\": 1, \"name\": \"bad\", \"simulation\": { \"stop\": 1 },\n  \"blocks\": [\n"
@@ -217,6 +268,13 @@ static void test_errors(void)
     CHECK_HAS(msg, lt_line_of(j, "\"x0\""));
     j = EHEAD "    { \"type\": \"TransportDelay\", \"name\": \"D\", \"delay\": -1 }\n  ] }\n";
     CHECK_HAS(lt_fails(j), "parameter 'delay': must be >= 0 (got -1)");
+    j = EHEAD
+        "    { \"type\": \"Constant\", \"name\": \"A\", \"value\": [1, 2] },\n"
+        "    { \"type\": \"Memory\", \"name\": \"M\",\n      \"x0\": [1, 2, 3] }\n"
+        "  ],\n  \"signals\": [ { \"from\": \"A\", \"to\": \"M\" } ] }\n";
+    msg = lt_fails(j);
+    CHECK_HAS(msg, "block 'M' (blocks[1]): parameter 'x0': has 3 elements but the input has width 2");
+    CHECK_HAS(msg, lt_line_of(j, "\"x0\""));
 }
 
 int main(void)
@@ -226,6 +284,7 @@ int main(void)
     test_selector();
     test_delay_sine_step();
     test_delay_feedback();
+    test_memory();
     test_errors();
     lt_cleanup();
     return MT_DONE();
