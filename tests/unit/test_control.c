@@ -577,6 +577,12 @@ static void test_errors(void)
                     "{ \"type\": \"DiscreteStateSpace\", \"name\": \"B\", \"A\": 0.5, \"B\": 1, \"C\": 1 }"),
           "\"B\"", "parameter 'Ts' is required" },
         { ONE_INPUT("{ \"type\": \"Constant\", \"name\": \"A\", \"value\": 1 }",
+                    "{ \"type\": \"PID\", \"name\": \"B\", \"Kd\": 0.1,\n      \"N\": 0 }"),
+          "\"N\"", "parameter 'N': must be positive with a derivative gain (got 0)" },
+        { ONE_INPUT("{ \"type\": \"Constant\", \"name\": \"A\", \"value\": 1 }",
+                    "{ \"type\": \"PID\", \"name\": \"B\",\n      \"antiwindup\": \"clamp\" }"),
+          "\"antiwindup\"", "parameter 'antiwindup': 'clamp' is not one of clamping|back-calculation|none" },
+        { ONE_INPUT("{ \"type\": \"Constant\", \"name\": \"A\", \"value\": 1 }",
                     "{ \"type\": \"Derivative\", \"name\": \"B\",\n      \"N\": 0 }"),
           "\"N\"", "parameter 'N': must be positive and finite (got 0)" },
     };

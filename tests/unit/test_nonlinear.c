@@ -467,6 +467,21 @@ static void test_errors(void)
           "\"falling\"", "parameter 'falling': must be <= 0 (got 1)" },
         { ONE_INPUT("{ \"type\": \"Step\", \"name\": \"A\" }", "{ \"type\": \"RateLimiter\", \"name\": \"B\" }"),
           "\"RateLimiter\"", "block 'B' (blocks[1]): a continuous rate limiter needs the rate of its input" },
+        { ONE_INPUT(SRC1, "{ \"type\": \"RateLimiter\", \"name\": \"B\",\n      \"Ts\": [0.1, 0.1] }"),
+          "\"Ts\"", "parameter 'Ts': the offset 0.1 must lie in [0, period) = [0, 0.1)" },
+        { EHEAD "    { \"type\": \"Constant\", \"name\": \"A\", \"value\": [1, 2] },\n"
+          "    { \"type\": \"Constant\", \"name\": \"C\", \"value\": [1, 2, 3] },\n"
+          "    { \"type\": \"MinMax\", \"name\": \"B\", \"inputs\": 2 }\n"
+          "  ],\n  \"signals\": [ { \"from\": \"A\", \"to\": \"B.1\" }, { \"from\": \"C\", \"to\": \"B.2\" } ] }\n",
+          "\"MinMax\"", "block 'B' (blocks[2]): input 2 has width 3 but input 1 has width 2" },
+        { EHEAD "    { \"type\": \"Constant\", \"name\": \"A\", \"value\": [1, 2] },\n"
+          "    { \"type\": \"Constant\", \"name\": \"C\", \"value\": [1, 2, 3] },\n"
+          "    { \"type\": \"LogicalOperator\", \"name\": \"B\" }\n"
+          "  ],\n  \"signals\": [ { \"from\": \"A\", \"to\": \"B.1\" }, { \"from\": \"C\", \"to\": \"B.2\" } ] }\n",
+          "\"LogicalOperator\"", "block 'B' (blocks[2]): input 2 has width 3 but input 1 has width 2" },
+        { ONE_INPUT(SRC1, "{ \"type\": \"Lookup2D\", \"name\": \"B\", \"x\": [0, 1], \"y\": [0, 1],\n"
+                    "      \"table\": \"[1 2; 3 NaN]\" }"),
+          "\"table\"", "parameter 'table': element 4 is nan; it must be finite" },
         { ONE_INPUT(SRC1, "{ \"type\": \"Fcn\", \"name\": \"B\" }"),
           "\"Fcn\"", "parameter 'expr' is required" },
         /* errors inside an expression point at the character, in the file */

@@ -268,6 +268,10 @@ static void test_errors(void)
     CHECK_HAS(msg, lt_line_of(j, "\"x0\""));
     j = EHEAD "    { \"type\": \"TransportDelay\", \"name\": \"D\", \"delay\": -1 }\n  ] }\n";
     CHECK_HAS(lt_fails(j), "parameter 'delay': must be >= 0 (got -1)");
+    j = EHEAD "    { \"type\": \"TransportDelay\", \"name\": \"D\",\n      \"delay\": \"inf\" }\n  ] }\n";
+    msg = lt_fails(j);
+    CHECK_HAS(msg, "block 'D' (blocks[0]): parameter 'delay': must be finite (got inf)");
+    CHECK_HAS(msg, lt_line_of(j, "\"delay\""));
     j = EHEAD
         "    { \"type\": \"Constant\", \"name\": \"A\", \"value\": [1, 2] },\n"
         "    { \"type\": \"Memory\", \"name\": \"M\",\n      \"x0\": [1, 2, 3] }\n"

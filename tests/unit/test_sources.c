@@ -232,6 +232,17 @@ static void test_errors(void)
     CHECK_HAS(msg, lt_line_of(j, "\"file\""));
     j = FF(".", "");
     CHECK_HAS(lt_fails(j), "is not a regular file");
+    {   /* a line of more than 1 MiB (a file that is not a table) */
+        size_t n = (1 << 20) + 100;
+        char *big = malloc(n + 8);
+        memcpy(big, "0,1\n", 4);
+        memset(big + 4, '1', n);
+        strcpy(big + 4 + n, "\n");
+        lt_write("big.csv", big);
+        free(big);
+        j = FF("big.csv", "");
+        CHECK_HAS(lt_fails(j), "big.csv:2: the line is longer than 1048576 bytes");
+    }
     lt_write("one.csv", "0,1\n");
     j = FF("one.csv", ", \"outside\": \"extrapolate\"");
     CHECK_HAS(lt_fails(j), "parameter 'outside': extrapolation needs at least two time points");
