@@ -9,6 +9,8 @@
  *    from models/udds.csv), the rms tracking error below 1 km/h, and the
  *    positive energy at the wheel within 2 % of the cycle's own kinematics,
  *    integral of max(0, (m a + F_road(v)) v) dt, computed here.
+ *  - models/examples/minmax_pwm.json: the min-max zero-sequence injection
+ *    that the drive's modulator uses, against its formula.
  * Run from the repository root.
  * SPDX-License-Identifier: MIT */
 #include "minitest.h"
@@ -144,11 +146,44 @@ static void test_drive_cycle(void)
     rm_free(mdl);
 }
 
+/*---- min-max injection into the PWM (models/examples/minmax_pwm.json) ----*/
+
+/* m_x = v_x - (max v + min v)/2 for v of amplitude 1.1: its peak is
+ * 1.1 cos(30 deg) = 0.9526, inside the carrier's range. */
+static void test_minmax_pwm(void)
+{
+    Model *m = lt_run_file("models/examples/minmax_pwm.json", NULL);
+    if (!m)
+        return;
+    static const double ph[3] = { 0, -2 * M_PI / 3, 2 * M_PI / 3 };
+    double e = 0, peak = 0;
+    for (int x = 0; x < 3; x++) {
+        char h[32];
+        snprintf(h, sizeof h, "Modulation index:%c", 'a' + x);
+        Col c = lt_col(m, "Scope", h);
+        for (size_t i = 0; i < c.n; i++) {
+            double w = 2 * M_PI * 50 * c.t[i], v[3], hi = -2, lo = 2;
+            for (int k = 0; k < 3; k++) {
+                v[k] = 1.1 * sin(w + ph[k]);
+                hi = fmax(hi, v[k]);
+                lo = fmin(lo, v[k]);
+            }
+            e = fmax(e, fabs(c.y[i] - (v[x] - 0.5 * (hi + lo))));
+            peak = fmax(peak, fabs(c.y[i]));
+        }
+        col_free(&c);
+    }
+    CHECK_NEAR(e, 0, 1e-9);
+    CHECK_NEAR(peak, 1.1 * sqrt(3) / 2, 1e-6);
+    rm_free(m);
+}
+
 int main(void)
 {
     lt_init();
     test_active_damping();
     test_drive_cycle();
+    test_minmax_pwm();
     lt_cleanup();
     return MT_DONE();
 }
