@@ -13,14 +13,14 @@ B        = build
 DEB_PKGS = gcc make pkg-config libjansson-dev libsundials-dev liblapacke-dev liblapack-dev libblas-dev libgfortran-12-dev \
            libosmesa6-dev libpng-dev libfreetype-dev libfftw3-dev fonts-dejavu-core
 
-ENGINE_O = $(B)/src/diag.o $(B)/src/expr.o $(B)/src/expr_fn.o $(B)/src/dgm_read.o \
+ENGINE_O = $(B)/src/diag.o $(B)/src/expr.o $(B)/src/expr_fn.o $(B)/src/expr_prog.o $(B)/src/dgm_read.o \
            $(B)/src/dgm_edit.o $(B)/src/compile.o $(B)/src/sched.o $(B)/src/blkctx.o \
            $(B)/src/netla.o $(B)/src/netla_util.o $(B)/src/net.o $(B)/src/net_topo.o \
            $(B)/src/sim.o $(B)/src/integ.o $(B)/src/stiff.o $(B)/src/trace.o $(B)/src/holds.o \
            $(B)/src/measure.o $(B)/src/output.o $(B)/src/sweep.o $(B)/src/sweep_case.o \
            $(B)/src/sweep_meas.o $(B)/src/sweep_out.o $(B)/src/sweep_mpi.o
 BLOCKS_O = $(B)/blocks/registry.o $(B)/blocks/signal.o $(B)/blocks/discrete.o \
-           $(B)/blocks/sources.o $(B)/blocks/rotational.o $(B)/blocks/translational.o \
+           $(B)/blocks/sources.o $(B)/blocks/fromfile.o $(B)/blocks/rotational.o $(B)/blocks/translational.o \
            $(B)/blocks/electrical.o $(B)/blocks/sensors.o \
            $(B)/blocks/control.o $(B)/blocks/nonlinear.o $(B)/blocks/routing.o \
            $(B)/blocks/power.o $(B)/blocks/machines.o

@@ -22,6 +22,7 @@ typedef struct PVal {            /* one evaluated parameter */
     char  **list;  int n_list;   /* PK_STRLIST; PK_STRLIST2: items below   */
     char ***list2; int *n2;      /* PK_STRLIST2: list2[k] (NULL = null)    */
     int     given;               /* written in the file or --set           */
+    int     from_set;            /* the value is --set's, not the file's   */
     DgLoc   loc;
 } PVal;
 
@@ -71,6 +72,9 @@ struct BlockCtx {
     Net    *net;
     int     probe0, n_probes;    /* this block's probes in net->probe[]      */
     int     order;               /* position in the schedule                 */
+    void   *priv;                /* blk_priv_alloc, freed with the model     */
+    void  (*priv_fini)(void *);
+    const ExScope *scope;        /* its parameters' scope, during .setup only */
 };
 
 struct Model {
