@@ -13,7 +13,7 @@ B        = build
 DEB_PKGS = gcc make pkg-config libjansson-dev libsundials-dev liblapacke-dev liblapack-dev libblas-dev libgfortran-12-dev \
            libosmesa6-dev libpng-dev libfreetype-dev libfftw3-dev fonts-dejavu-core
 
-ENGINE_O = $(B)/src/diag.o $(B)/src/expr.o $(B)/src/expr_fn.o $(B)/src/dgm_read.o \
+ENGINE_O = $(B)/src/diag.o $(B)/src/names.o $(B)/src/expr.o $(B)/src/expr_fn.o $(B)/src/dgm_read.o \
            $(B)/src/dgm_edit.o $(B)/src/compile.o $(B)/src/sched.o $(B)/src/blkctx.o $(B)/src/netla.o \
            $(B)/src/net.o $(B)/src/sim.o $(B)/src/trace.o $(B)/src/holds.o $(B)/src/measure.o \
            $(B)/src/output.o

@@ -121,14 +121,16 @@ static char *number_name(int k)
     return strdup(buf);
 }
 
+/* Out of memory, the setters leave c->in (c->out) NULL with no ports, or a
+ * name NULL; compile.c checks after the block's .ports. */
 void blk_set_n_in(BlockCtx *c, int n)
 {
     for (int k = 0; k < c->n_in; k++)
         free(c->in[k].name);
     free(c->in);
     c->in = calloc((size_t)(n > 0 ? n : 1), sizeof *c->in);
-    c->n_in = n;
-    for (int k = 0; k < n; k++) {
+    c->n_in = c->in ? n : 0;
+    for (int k = 0; k < c->n_in; k++) {
         c->in[k].name = number_name(k);
         c->in[k].src_blk = c->in[k].src_port = -1;
         c->in[k].feedthrough = (c->type->flags & BT_FEEDTHROUGH) != 0;
@@ -137,11 +139,17 @@ void blk_set_n_in(BlockCtx *c, int n)
 
 void blk_set_in_name(BlockCtx *c, int k, const char *name)
 {
+    if (k < 0 || k >= c->n_in)
+        return;
     free(c->in[k].name);
     c->in[k].name = strdup(name);
 }
 
-void blk_set_in_width(BlockCtx *c, int k, int w) { c->in[k].req_width = w; }
+void blk_set_in_width(BlockCtx *c, int k, int w)
+{
+    if (k >= 0 && k < c->n_in)
+        c->in[k].req_width = w;
+}
 
 void blk_set_n_out(BlockCtx *c, int n)
 {
@@ -149,13 +157,15 @@ void blk_set_n_out(BlockCtx *c, int n)
         free(c->out[k].name);
     free(c->out);
     c->out = calloc((size_t)(n > 0 ? n : 1), sizeof *c->out);
-    c->n_out = n;
-    for (int k = 0; k < n; k++)
+    c->n_out = c->out ? n : 0;
+    for (int k = 0; k < c->n_out; k++)
         c->out[k].name = number_name(k);
 }
 
 void blk_set_out_name(BlockCtx *c, int k, const char *name)
 {
+    if (k < 0 || k >= c->n_out)
+        return;
     free(c->out[k].name);
     c->out[k].name = strdup(name);
 }

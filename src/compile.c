@@ -5,12 +5,14 @@
  * builds the networks (net.c) and sorts by direct feedthrough.
  * The simulation itself is sim.c.
  * SPDX-License-Identifier: MIT */
+#include <limits.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "model.h"
+#include "names.h"
 #include "net.h"
 #include "registry.h"
 
@@ -22,56 +24,9 @@ static char *joinpath(const char *prefix, const char *name)
 {
     size_t n = strlen(prefix) + strlen(name) + 1;
     char *p = malloc(n);
-    snprintf(p, n, "%s%s", prefix, name);
+    if (p)
+        snprintf(p, n, "%s%s", prefix, name);
     return p;
-}
-
-/* Path -> block index, open addressing; the table only grows during compile. */
-typedef struct { char **key; int *val; int cap, n; } Map;
-
-static unsigned hash(const char *s)
-{
-    unsigned h = 2166136261u;
-    for (; *s; s++)
-        h = (h ^ (unsigned char)*s) * 16777619u;
-    return h;
-}
-
-static void map_put(Map *mp, const char *key, int val)
-{
-    if (2 * (mp->n + 1) > mp->cap) {
-        Map old = *mp;
-        mp->cap = mp->cap ? 2 * mp->cap : 64;
-        mp->key = calloc((size_t)mp->cap, sizeof *mp->key);
-        mp->val = calloc((size_t)mp->cap, sizeof *mp->val);
-        mp->n = 0;
-        for (int k = 0; k < old.cap; k++)
-            if (old.key[k])
-                map_put(mp, old.key[k], old.val[k]);
-        free(old.key);
-        free(old.val);
-    }
-    unsigned h = hash(key) & (unsigned)(mp->cap - 1);
-    while (mp->key[h] && strcmp(mp->key[h], key) != 0)
-        h = (h + 1) & (unsigned)(mp->cap - 1);
-    if (!mp->key[h]) {
-        mp->key[h] = (char *)key;
-        mp->n++;
-    }
-    mp->val[h] = val;
-}
-
-static int map_get(const Map *mp, const char *key)
-{
-    if (!mp->cap)
-        return -1;
-    unsigned h = hash(key) & (unsigned)(mp->cap - 1);
-    while (mp->key[h]) {
-        if (strcmp(mp->key[h], key) == 0)
-            return mp->val[h];
-        h = (h + 1) & (unsigned)(mp->cap - 1);
-    }
-    return -1;
 }
 
 /*---- compile context ----*/
@@ -90,11 +45,22 @@ typedef struct Cx {
     int       cap_blk;
     ExScope **bscope;         /* per block: scope its parameters are evaluated in */
     DgBlock **bsrc;           /* per block: its source in the diagram */
-    Map       paths;
+    Names     paths;          /* block path -> index in m->blk */
     Sub      *sub; int n_sub, cap_sub;
     int      *pkey0;          /* per block: first physical key (-1 none) */
     int       n_keys;
+    int       oom;            /* out of memory was reported */
 } Cx;
+
+/* Out of memory: said once; what follows would only be its consequences,
+ * so err_at and berr say nothing more.  Returns -1. */
+static int nomem(Cx *cx)
+{
+    if (!cx->oom)
+        diag_err(cx->d, cx->m->dg->file, 0, 0, "out of memory while compiling the model");
+    cx->oom = 1;
+    return -1;
+}
 
 static void err_at(Cx *cx, const char *file, DgLoc l, const char *fmt, ...)
     __attribute__((format(printf, 4, 5)));
@@ -105,7 +71,8 @@ static void err_at(Cx *cx, const char *file, DgLoc l, const char *fmt, ...)
     va_start(ap, fmt);
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
-    diag_err(cx->d, file, l.line, l.col, "%s", msg);
+    if (!cx->oom)
+        diag_err(cx->d, file, l.line, l.col, "%s", msg);
 }
 
 static void berr(Cx *cx, const BlockCtx *b, DgLoc l, const char *fmt, ...)
@@ -119,7 +86,8 @@ static void berr(Cx *cx, const BlockCtx *b, DgLoc l, const char *fmt, ...)
     va_end(ap);
     if (!l.line)
         l = b->loc;
-    diag_err(cx->d, b->file, l.line, l.col, "block '%s' (blocks[%d]): %s", b->path, b->index, msg);
+    if (!cx->oom)
+        diag_err(cx->d, b->file, l.line, l.col, "block '%s' (blocks[%d]): %s", b->path, b->index, msg);
 }
 
 /*---- values: JSON or text -> ExVal ----*/
@@ -146,22 +114,20 @@ static int json_to_val(Cx *cx, const ExScope *s, json_t *j, const char *file, Dg
                        const char *what, ExVal *out)
 {
     memset(out, 0, sizeof *out);
-    if (json_is_number(j) || json_is_boolean(j)) {
+    if (json_is_number(j) || json_is_boolean(j) || json_is_null(j)) {
+        if (!(out->v = malloc(sizeof(double))))
+            return nomem(cx);
         out->rows = out->cols = 1;
-        out->v = malloc(sizeof(double));
-        out->v[0] = json_is_boolean(j) ? (json_is_true(j) ? 1 : 0) : json_number_value(j);
-        return 0;
-    }
-    if (json_is_null(j)) {
-        out->rows = out->cols = 1;
-        out->v = malloc(sizeof(double));
-        out->v[0] = NAN;
+        out->v[0] = json_is_null(j) ? NAN : json_is_boolean(j) ? (json_is_true(j) ? 1 : 0)
+                                                                : json_number_value(j);
         return 0;
     }
     if (json_is_string(j)) {
         ExError e;
         if (ex_eval(s, json_string_value(j), out, &e) == 0)
             return 0;
+        if (strcmp(e.msg, "out of memory") == 0)
+            return nomem(cx);
         err_at(cx, file, inner_loc(at, &e), "%s: %s", what, e.msg);
         return -1;
     }
@@ -172,9 +138,10 @@ static int json_to_val(Cx *cx, const ExScope *s, json_t *j, const char *file, Dg
         int nested = json_is_array(json_array_get(j, 0));
         int rows = nested ? (int)n : 1;
         int cols = nested ? (int)json_array_size(json_array_get(j, 0)) : (int)n;
+        if (!(out->v = calloc((size_t)rows * (size_t)cols + 1, sizeof(double))))
+            return nomem(cx);
         out->rows = rows;
         out->cols = cols;
-        out->v = calloc((size_t)rows * (size_t)cols + 1, sizeof(double));
         for (int r = 0; r < rows; r++) {
             json_t *row = nested ? json_array_get(j, (size_t)r) : j;
             if (nested && (!json_is_array(row) || (int)json_array_size(row) != cols)) {
@@ -211,6 +178,8 @@ static int text_to_val(Cx *cx, const ExScope *s, const char *text, const char *w
     ExError e;
     if (ex_eval(s, text, out, &e) == 0)
         return 0;
+    if (strcmp(e.msg, "out of memory") == 0)
+        return nomem(cx);
     diag_err(cx->d, NULL, 0, 0, "%s: %s: %s (in '%s')", where, what, e.msg, text);
     return -1;
 }
@@ -224,6 +193,8 @@ static int run_script(Cx *cx, ExScope *s, const Diagram *g)
     ExError e;
     if (ex_run(s, g->init_text, &e) == 0)
         return 0;
+    if (strcmp(e.msg, "out of memory") == 0)
+        return nomem(cx);
     if (g->init_file)
         diag_err(cx->d, g->init_file, e.line, e.col, "%s", e.msg);
     else
@@ -242,7 +213,8 @@ static int eval_vars(Cx *cx, ExScope *s, const Diagram *g, const DgParam *v, int
             rc = -1;
             continue;
         }
-        ex_scope_set(s, v[k].name, &x);
+        if (ex_scope_set(s, v[k].name, &x) != 0)
+            rc = nomem(cx);
         ex_free(&x);
     }
     return rc;
@@ -270,7 +242,8 @@ static int apply_var_sets(Cx *cx, ExScope *s)
             rc = -1;
             continue;
         }
-        ex_scope_set(s, lhs, &x);
+        if (ex_scope_set(s, lhs, &x) != 0)
+            rc = nomem(cx);
         ex_free(&x);
     }
     return rc;
@@ -292,14 +265,37 @@ static const char *set_for(Cx *cx, const char *path, const char *param)
 
 /*---- flattening ----*/
 
+static int grow_subs(Cx *cx)
+{
+    int cap = cx->cap_sub ? 2 * cx->cap_sub : 8;
+    Sub *sub = realloc(cx->sub, (size_t)cap * sizeof *cx->sub);
+    if (!sub)
+        return -1;
+    cx->sub = sub;
+    cx->cap_sub = cap;
+    return 0;
+}
+
+/* A new flattened block, or NULL when out of memory. */
 static BlockCtx *new_block(Cx *cx)
 {
     Model *m = cx->m;
     if (m->n_blk == cx->cap_blk) {
-        cx->cap_blk = cx->cap_blk ? 2 * cx->cap_blk : 64;
-        m->blk = realloc(m->blk, (size_t)cx->cap_blk * sizeof *m->blk);
-        cx->bscope = realloc(cx->bscope, (size_t)cx->cap_blk * sizeof *cx->bscope);
-        cx->bsrc = realloc(cx->bsrc, (size_t)cx->cap_blk * sizeof *cx->bsrc);
+        int cap = cx->cap_blk ? 2 * cx->cap_blk : 64;
+        BlockCtx *blk = realloc(m->blk, (size_t)cap * sizeof *m->blk);
+        if (blk)
+            m->blk = blk;
+        ExScope **bs = realloc(cx->bscope, (size_t)cap * sizeof *cx->bscope);
+        if (bs)
+            cx->bscope = bs;
+        DgBlock **src = realloc(cx->bsrc, (size_t)cap * sizeof *cx->bsrc);
+        if (src)
+            cx->bsrc = src;
+        if (!blk || !bs || !src) {
+            nomem(cx);
+            return NULL;
+        }
+        cx->cap_blk = cap;
     }
     BlockCtx *b = &m->blk[m->n_blk++];
     memset(b, 0, sizeof *b);
@@ -319,9 +315,17 @@ static int flatten(Cx *cx, Diagram *g, const char *prefix, ExScope *scope)
             continue;
         }
         char *path = joinpath(prefix, db->name);
+        if (!path)
+            return nomem(cx);
         if (t->flags & BT_SUBSYSTEM) {
             ExScope *s = ex_scope_new(scope);
             Diagram *sg = db->sub;
+            if (!s || (cx->n_sub == cx->cap_sub && grow_subs(cx) != 0)) {
+                ex_scope_free(s);
+                free(path);
+                return nomem(cx);
+            }
+            cx->sub[cx->n_sub++] = (Sub){ sg, NULL, s };      /* freed with the context */
             /* mask: defaults, then the instance's values, then --set; all in the parent's scope */
             for (int i = 0; i < sg->n_mask; i++) {
                 const DgParam *mp = &sg->mask[i];
@@ -341,23 +345,25 @@ static int flatten(Cx *cx, Diagram *g, const char *prefix, ExScope *scope)
                     rc = -1;
                     continue;
                 }
-                ex_scope_set(s, mp->name, &x);
+                if (ex_scope_set(s, mp->name, &x) != 0)
+                    rc = nomem(cx);
                 ex_free(&x);
             }
             if (run_script(cx, s, sg) != 0 || eval_vars(cx, s, sg, sg->vars, sg->n_vars, "variable") != 0)
                 rc = -1;
-            if (cx->n_sub == cx->cap_sub) {
-                cx->cap_sub = cx->cap_sub ? 2 * cx->cap_sub : 8;
-                cx->sub = realloc(cx->sub, (size_t)cx->cap_sub * sizeof *cx->sub);
-            }
             char *pfx = joinpath(path, "/");
-            cx->sub[cx->n_sub++] = (Sub){ sg, pfx, s };
+            free(path);
+            if (!(cx->sub[cx->n_sub - 1].prefix = pfx))
+                return nomem(cx);
             if (flatten(cx, sg, pfx, s) != 0)
                 rc = -1;
-            free(path);
             continue;
         }
         BlockCtx *b = new_block(cx);
+        if (!b) {
+            free(path);
+            return -1;
+        }
         b->type = t;
         b->path = path;
         b->file = g->file;
@@ -365,7 +371,8 @@ static int flatten(Cx *cx, Diagram *g, const char *prefix, ExScope *scope)
         b->loc = db->loc;
         cx->bscope[cx->m->n_blk - 1] = scope;
         cx->bsrc[cx->m->n_blk - 1] = db;
-        map_put(&cx->paths, b->path, cx->m->n_blk - 1);
+        if (names_add(&cx->paths, b->path, cx->m->n_blk - 1) < 0)
+            rc = nomem(cx);
     }
     return rc;
 }
@@ -412,12 +419,19 @@ static int check_range(Cx *cx, BlockCtx *b, const ParamSpec *ps, PVal *pv)
     return 0;
 }
 
+/* The strings of array j, copied; NULL when out of memory. */
 static char **strlist(json_t *j, int *n)
 {
-    *n = (int)json_array_size(j);
-    char **l = calloc((size_t)*n + 1, sizeof *l);
-    for (int i = 0; i < *n; i++)
-        l[i] = xstrdup(json_string_value(json_array_get(j, (size_t)i)));
+    int len = (int)json_array_size(j);
+    char **l = calloc((size_t)len + 1, sizeof *l);
+    for (int i = 0; l && i < len; i++)
+        if (!(l[i] = xstrdup(json_string_value(json_array_get(j, (size_t)i))))) {
+            while (i--)
+                free(l[i]);
+            free(l);
+            l = NULL;
+        }
+    *n = l ? len : 0;
     return l;
 }
 
@@ -473,7 +487,8 @@ static int eval_param(Cx *cx, BlockCtx *b, int k)
             berr(cx, b, pv->loc, "parameter '%s': must be a string", ps->name);
             return -1;
         }
-        pv->s = xstrdup(v);
+        if (!(pv->s = xstrdup(v)))
+            return nomem(cx);
         if (ps->kind == PK_CHOICE) {
             /* choices "a|b|c": find the index */
             int idx = 0;
@@ -499,10 +514,8 @@ static int eval_param(Cx *cx, BlockCtx *b, int k)
     }
     case PK_STRLIST:
         if (ov || !dp) {
-            if (!dp && ps->deflt && !*ps->deflt) {
-                pv->list = calloc(1, sizeof *pv->list);
-                return 0;
-            }
+            if (!dp && ps->deflt && !*ps->deflt)
+                return (pv->list = calloc(1, sizeof *pv->list)) ? 0 : nomem(cx);
             berr(cx, b, pv->loc, "parameter '%s': must be given in the file as an array of strings", ps->name);
             return -1;
         }
@@ -510,8 +523,7 @@ static int eval_param(Cx *cx, BlockCtx *b, int k)
             berr(cx, b, pv->loc, "parameter '%s': must be an array of strings", ps->name);
             return -1;
         }
-        pv->list = strlist(dp->value, &pv->n_list);
-        return 0;
+        return (pv->list = strlist(dp->value, &pv->n_list)) ? 0 : nomem(cx);
     case PK_STRLIST2: {
         if (ov || !dp) {
             if (!dp)
@@ -525,9 +537,11 @@ static int eval_param(Cx *cx, BlockCtx *b, int k)
             return -1;
         }
         int n = (int)json_array_size(j);
-        pv->n_list = n;
         pv->list2 = calloc((size_t)n + 1, sizeof *pv->list2);
         pv->n2 = calloc((size_t)n + 1, sizeof *pv->n2);
+        if (!pv->list2 || !pv->n2)
+            return nomem(cx);
+        pv->n_list = n;
         for (int i = 0; i < n; i++) {
             json_t *it = json_array_get(j, (size_t)i);
             if (json_is_null(it))
@@ -536,7 +550,8 @@ static int eval_param(Cx *cx, BlockCtx *b, int k)
                 berr(cx, b, pv->loc, "parameter '%s': item %d must be an array of strings or null", ps->name, i + 1);
                 return -1;
             }
-            pv->list2[i] = strlist(it, &pv->n2[i]);
+            if (!(pv->list2[i] = strlist(it, &pv->n2[i])))
+                return nomem(cx);
         }
         return 0;
     }
@@ -546,29 +561,48 @@ static int eval_param(Cx *cx, BlockCtx *b, int k)
 
 /*---- ports and signals ----*/
 
-static void default_ports(BlockCtx *b)
+/* The blkctx.c setters leave a port array empty, or a name NULL, when memory
+ * runs out: 1 if none did. */
+static int ports_ok(const BlockCtx *b)
+{
+    if (!b->in || !b->out)
+        return 0;
+    for (int k = 0; k < b->n_in; k++)
+        if (!b->in[k].name)
+            return 0;
+    for (int k = 0; k < b->n_out; k++)
+        if (!b->out[k].name)
+            return 0;
+    return 1;
+}
+
+/* The block type's ports; 0, or -1 when out of memory. */
+static int default_ports(BlockCtx *b)
 {
     const BlockType *t = b->type;
     blk_set_n_in(b, t->n_in);
-    for (int k = 0; k < t->n_in; k++) {
+    for (int k = 0; k < b->n_in; k++) {
         blk_set_in_name(b, k, t->in[k].name);
         b->in[k].req_width = t->in[k].width;
     }
     blk_set_n_out(b, t->n_out);
-    for (int k = 0; k < t->n_out; k++) {
+    for (int k = 0; k < b->n_out; k++) {
         blk_set_out_name(b, k, t->out[k].name);
         b->out[k].width = t->out[k].width;
     }
     b->n_phys = t->n_phys;
     b->node = calloc((size_t)(t->n_phys + 1), sizeof *b->node);
     b->phys_off = calloc((size_t)(t->n_phys + 1), 1);
+    return b->node && b->phys_off && ports_ok(b) ? 0 : -1;
 }
 
-/* Port k named `name`, by name or by 1-based number; -1 if none. */
-static int port_index(char *const *names, int n, const char *name)
+/* The input (dir 0) or output (dir 1) of b named `name`, by name or by
+ * 1-based number; -1 if none. */
+static int port_index(const BlockCtx *b, int dir, const char *name)
 {
+    int n = dir ? b->n_out : b->n_in;
     for (int k = 0; k < n; k++)
-        if (strcmp(names[k], name) == 0)
+        if (strcmp(dir ? b->out[k].name : b->in[k].name, name) == 0)
             return k;
     char *end;
     long v = strtol(name, &end, 10);
@@ -590,6 +624,28 @@ static void list_names(char *buf, size_t len, char *const *names, int n)
         snprintf(buf, len, "none");
 }
 
+/* The terminal block (kind DG_INPORT, DG_OUTPORT or DG_PORT, type name
+ * `want`) of subsystem diagram sg that port names, or its only one when port
+ * is NULL; -1 if there is none. */
+static int terminal(const Diagram *sg, int kind, const char *want, const char *port)
+{
+    if (!port)
+        return sg->n_term[kind] == 1 ? sg->term0[kind] : -1;
+    const DgBlock *tb = dgm_block(sg, port, strlen(port));
+    return tb && strcmp(tb->type, want) == 0 ? (int)(tb - sg->blocks) : -1;
+}
+
+/* The names of sg's blocks of type want, for a message. */
+static void terminal_names(const Diagram *sg, const char *want, char *list, size_t n)
+{
+    char *names[512];
+    int nn = 0;
+    for (int k = 0; k < sg->n_blocks && nn < 512; k++)
+        if (strcmp(sg->blocks[k].type, want) == 0)
+            names[nn++] = sg->blocks[k].name;
+    list_names(list, n, names, nn);
+}
+
 static const char *near_block(Cx *cx, const Diagram *g, const char *name)
 {
     const char *cand[512];
@@ -606,11 +662,13 @@ static int find_path(Cx *cx, const char *prefix, const char *name, const char *i
 {
     size_t n = strlen(prefix) + strlen(name) + (inner ? strlen(inner) + 1 : 0) + 1;
     char *path = malloc(n);
+    if (!path)
+        return nomem(cx);
     if (inner)
         snprintf(path, n, "%s%s/%s", prefix, name, inner);
     else
         snprintf(path, n, "%s%s", prefix, name);
-    int bi = map_get(&cx->paths, path);
+    int bi = names_get(&cx->paths, path, n - 1);
     free(path);
     return bi;
 }
@@ -621,10 +679,7 @@ static int find_path(Cx *cx, const char *prefix, const char *name, const char *i
 static int resolve_signal_in(Cx *cx, const Diagram *g, const char *prefix, const char *ref,
                              const char *bname, const char *port, int dir, DgLoc at, PortRef *out)
 {
-    const DgBlock *db = NULL;
-    for (int k = 0; k < g->n_blocks; k++)
-        if (strcmp(g->blocks[k].name, bname) == 0)
-            db = &g->blocks[k];
+    const DgBlock *db = dgm_block(g, bname, strlen(bname));
     if (!db) {
         const char *near = near_block(cx, g, bname);
         err_at(cx, g->file, at, "signal %s '%s': no block named '%s'%s%s%s", dir ? "from" : "to", ref,
@@ -636,22 +691,10 @@ static int resolve_signal_in(Cx *cx, const Diagram *g, const char *prefix, const
         /* a subsystem's terminal: the Inport (to) / Outport (from) block inside */
         const char *want = dir ? "Outport" : "Inport";
         const Diagram *sg = db->sub;
-        char *names[512] = { 0 };
-        int nn = 0, found = -1;
-        for (int k = 0; k < sg->n_blocks; k++)
-            if (strcmp(sg->blocks[k].type, want) == 0) {
-                if (nn < 512)
-                    names[nn++] = sg->blocks[k].name;
-                if (port && strcmp(sg->blocks[k].name, port) == 0)
-                    found = k;
-            }
-        if (!port && nn == 1)
-            for (int k = 0; k < sg->n_blocks; k++)
-                if (strcmp(sg->blocks[k].type, want) == 0)
-                    found = k;
+        int found = terminal(sg, dir ? DG_OUTPORT : DG_INPORT, want, port);
         if (found < 0) {
             char list[1024];
-            list_names(list, sizeof list, names, nn);
+            terminal_names(sg, want, list, sizeof list);
             err_at(cx, g->file, at, "signal %s '%s': subsystem '%s' has no %s '%s' (its %ss: %s)",
                    dir ? "from" : "to", ref, bname, dir ? "output" : "input", port ? port : "", dir ? "output" : "input", list);
             return -1;
@@ -665,11 +708,13 @@ static int resolve_signal_in(Cx *cx, const Diagram *g, const char *prefix, const
         return -1;
     BlockCtx *b = &cx->m->blk[bi];
     int n = dir ? b->n_out : b->n_in;
-    char **names = malloc((size_t)(n + 1) * sizeof *names);
-    for (int k = 0; k < n; k++)
-        names[k] = dir ? b->out[k].name : b->in[k].name;
-    int p = port ? port_index(names, n, port) : (n == 1 ? 0 : -1);
+    int p = port ? port_index(b, dir, port) : (n == 1 ? 0 : -1);
     if (p < 0) {
+        char **names = malloc((size_t)(n + 1) * sizeof *names);
+        if (!names)
+            return nomem(cx);
+        for (int k = 0; k < n; k++)
+            names[k] = dir ? b->out[k].name : b->in[k].name;
         char list[2048];
         list_names(list, sizeof list, names, n);
         if (n == 0)
@@ -688,7 +733,6 @@ static int resolve_signal_in(Cx *cx, const Diagram *g, const char *prefix, const
         free(names);
         return -1;
     }
-    free(names);
     out->blk = bi;
     out->port = p;
     return 0;
@@ -699,6 +743,8 @@ static int resolve_signal(Cx *cx, const Diagram *g, const char *prefix, const ch
 {
     const char *dot = strchr(ref, '.');
     char *bname = strndup(ref, dot ? (size_t)(dot - ref) : strlen(ref));
+    if (!bname)
+        return nomem(cx);
     int rc = resolve_signal_in(cx, g, prefix, ref, bname, dot ? dot + 1 : NULL, dir, at, out);
     free(bname);
     return rc;
@@ -753,10 +799,7 @@ static int uf_find(int *par, int k)
 static int resolve_phys_in(Cx *cx, const Diagram *g, const char *prefix, const char *ref,
                            const char *bname, const char *port, DgLoc at)
 {
-    const DgBlock *db = NULL;
-    for (int k = 0; k < g->n_blocks; k++)
-        if (strcmp(g->blocks[k].name, bname) == 0)
-            db = &g->blocks[k];
+    const DgBlock *db = dgm_block(g, bname, strlen(bname));
     if (!db) {
         const char *near = near_block(cx, g, bname);
         err_at(cx, g->file, at, "node: no block named '%s'%s%s%s", bname,
@@ -766,18 +809,10 @@ static int resolve_phys_in(Cx *cx, const Diagram *g, const char *prefix, const c
     const BlockType *t = reg_find(db->type);
     if (t && (t->flags & BT_SUBSYSTEM)) {
         const Diagram *sg = db->sub;
-        int found = -1, nn = 0;
-        char *names[256] = { 0 };
-        for (int k = 0; k < sg->n_blocks; k++)
-            if (strcmp(sg->blocks[k].type, "Port") == 0) {
-                if (nn < 256)
-                    names[nn++] = sg->blocks[k].name;
-                if ((port && strcmp(sg->blocks[k].name, port) == 0) || (!port && found < 0))
-                    found = k;
-            }
-        if (found < 0 || (!port && nn != 1)) {
+        int found = terminal(sg, DG_PORT, "Port", port);
+        if (found < 0) {
             char list[1024];
-            list_names(list, sizeof list, names, nn);
+            terminal_names(sg, "Port", list, sizeof list);
             err_at(cx, g->file, at, "node: subsystem '%s' has no physical port '%s' (its ports: %s)",
                    bname, port ? port : "", list);
             return -1;
@@ -843,6 +878,8 @@ static int resolve_phys(Cx *cx, const Diagram *g, const char *prefix, const char
 {
     const char *dot = strchr(ref, '.');
     char *bname = strndup(ref, dot ? (size_t)(dot - ref) : strlen(ref));
+    if (!bname)
+        return nomem(cx);
     int key = resolve_phys_in(cx, g, prefix, ref, bname, dot ? dot + 1 : NULL, at);
     free(bname);
     return key;
@@ -889,7 +926,8 @@ static int build_nodes(Cx *cx)
 {
     Model *m = cx->m;
     int nk = 0;
-    cx->pkey0 = malloc((size_t)(m->n_blk + 1) * sizeof *cx->pkey0);
+    if (!(cx->pkey0 = malloc((size_t)(m->n_blk + 1) * sizeof *cx->pkey0)))
+        return nomem(cx);
     for (int b = 0; b < m->n_blk; b++) {
         int n = strcmp(m->blk[b].type->name, "Port") == 0 ? 1 : m->blk[b].type->n_phys;
         cx->pkey0[b] = n ? nk : -1;
@@ -900,15 +938,18 @@ static int build_nodes(Cx *cx)
         return 0;
     int *par = malloc((size_t)nk * sizeof *par);
     unsigned char *used = calloc((size_t)nk, 1);
-    for (int k = 0; k < nk; k++)
-        par[k] = k;
-    int rc = connect_nodes(cx, par, used);
     /* classes: reference, domain, and an owner port for messages */
     int *isref = calloc((size_t)nk, sizeof *isref);
     int *dom = calloc((size_t)nk, sizeof *dom);
     int *who = malloc((size_t)nk * sizeof *who);
-    for (int k = 0; k < nk; k++)
+    int *id = malloc((size_t)nk * sizeof *id);
+    int rc = par && used && isref && dom && who && id ? 0 : nomem(cx);
+    for (int k = 0; k < nk && rc == 0; k++) {
+        par[k] = k;
         who[k] = -1;
+    }
+    if (rc == 0)
+        rc = connect_nodes(cx, par, used);
     for (int b = 0; b < m->n_blk && rc == 0; b++) {
         BlockCtx *bk = &m->blk[b];
         if (cx->pkey0[b] < 0 || strcmp(bk->type->name, "Port") == 0)
@@ -944,9 +985,8 @@ static int build_nodes(Cx *cx)
         }
     }
     /* node ids: one per class that holds a real port and is not a reference */
-    int *id = malloc((size_t)nk * sizeof *id);
     int next = 0;
-    for (int k = 0; k < nk; k++)
+    for (int k = 0; k < nk && rc == 0; k++)
         id[k] = -2;
     for (int b = 0; b < m->n_blk && rc == 0; b++) {
         BlockCtx *bk = &m->blk[b];
@@ -1001,54 +1041,112 @@ static void default_widths(BlockCtx *b)
             b->out[k].width = w;
 }
 
+/* One visit of block b: its inputs take the widths of their sources, then
+ * its widths callback runs.  1 if it resolved another output. */
+static int visit_widths(Model *m, BlockCtx *b)
+{
+    for (int k = 0; k < b->n_in; k++)
+        if (b->in[k].src_blk >= 0 && !b->in[k].width)
+            b->in[k].width = m->blk[b->in[k].src_blk].out[b->in[k].src_port].width;
+    int before = 0, after = 0;
+    for (int k = 0; k < b->n_out; k++)
+        before += b->out[k].width > 0;
+    if (b->type->widths)
+        b->type->widths(b);
+    else
+        default_widths(b);
+    for (int k = 0; k < b->n_out; k++)
+        after += b->out[k].width > 0;
+    return after != before;
+}
+
+/* When nothing more follows, a loop passes widths round: give the first
+ * unresolved output of a block without direct feedthrough (or, in a loop
+ * of feedthrough blocks -- an algebraic loop the sort will report -- of any
+ * block) width 1.  Outputs only ever get resolved, so the two cursors only
+ * move forward.  The block, or -1 if every output is resolved. */
+static int fix_stalled(Model *m, int cursor[2])
+{
+    for (int any = 0; any < 2; any++)
+        for (; cursor[any] < m->n_blk; cursor[any]++) {
+            BlockCtx *b = &m->blk[cursor[any]];
+            int ft = 0;
+            for (int k = 0; k < b->n_in; k++)
+                ft |= b->in[k].feedthrough;
+            if (ft && !any)
+                continue;
+            for (int k = 0; k < b->n_out; k++)
+                if (!b->out[k].width) {
+                    b->out[k].width = 1;
+                    return cursor[any];
+                }
+        }
+    return -1;
+}
+
+/* Widths flow from sources to destinations: a worklist of blocks to visit,
+ * a block visited again when one of its sources resolves an output, so the
+ * work is linear in blocks and signals whatever their order in the file. */
 static int infer_widths(Cx *cx)
 {
     Model *m = cx->m;
-    for (int pass = 0; pass < 4 * m->n_blk + 8; pass++) {
-        int changed = 0;
-        for (int i = 0; i < m->n_blk; i++) {
-            BlockCtx *b = &m->blk[i];
-            for (int k = 0; k < b->n_in; k++)
-                if (b->in[k].src_blk >= 0 && !b->in[k].width) {
-                    int w = m->blk[b->in[k].src_blk].out[b->in[k].src_port].width;
-                    if (w) {
-                        b->in[k].width = w;
-                        changed = 1;
-                    }
-                }
-            int before = 0, after = 0;
-            for (int k = 0; k < b->n_out; k++)
-                before += b->out[k].width > 0;
-            if (b->type->widths)
-                b->type->widths(b);
-            else
-                default_widths(b);
-            for (int k = 0; k < b->n_out; k++)
-                after += b->out[k].width > 0;
-            changed |= after != before;
-        }
-        if (changed)
-            continue;
-        /* stalled: a loop passes widths round; give the first unresolved
-         * output of a block with state width 1 (or, in a loop of
-         * feedthrough blocks — an algebraic loop the sort will report — of
-         * any block) and go on */
-        int fixed = 0;
-        for (int any = 0; any < 2 && !fixed; any++)
-            for (int i = 0; i < m->n_blk && !fixed; i++) {
-                BlockCtx *b = &m->blk[i];
-                int ft = 0;
-                for (int k = 0; k < b->n_in; k++)
-                    ft |= b->in[k].feedthrough;
-                for (int k = 0; k < b->n_out && !fixed; k++)
-                    if (!b->out[k].width && (!ft || any)) {
-                        b->out[k].width = 1;
-                        fixed = 1;
-                    }
-            }
-        if (!fixed)
-            break;
+    int n = m->n_blk, ne = 0;
+    for (int i = 0; i < n; i++)
+        for (int k = 0; k < m->blk[i].n_in; k++)
+            ne += m->blk[i].in[k].src_blk >= 0;
+    int *off = calloc((size_t)n + 2, sizeof *off), *dst = malloc(((size_t)ne + 1) * sizeof *dst);
+    int *queue = malloc(((size_t)n + 1) * sizeof *queue);
+    unsigned char *inq = malloc((size_t)n + 1);
+    if (!off || !dst || !queue || !inq) {
+        free(off), free(dst), free(queue), free(inq);
+        return nomem(cx);
     }
+    for (int i = 0; i < n; i++)         /* destinations of each block, grouped by source */
+        for (int k = 0; k < m->blk[i].n_in; k++)
+            if (m->blk[i].in[k].src_blk >= 0)
+                off[m->blk[i].in[k].src_blk + 2]++;
+    for (int i = 0; i < n; i++)
+        off[i + 2] += off[i + 1];
+    for (int i = 0; i < n; i++)
+        for (int k = 0; k < m->blk[i].n_in; k++)
+            if (m->blk[i].in[k].src_blk >= 0)
+                dst[off[m->blk[i].in[k].src_blk + 1]++] = i;
+    /* the queue is a ring of at most n blocks, each in it at most once */
+    int head = 0, len = n, cursor[2] = { 0, 0 };
+    for (int i = 0; i < n; i++) {
+        queue[i] = i;
+        inq[i] = 1;
+    }
+    for (;;) {
+        while (len > 0) {
+            int i = queue[head];
+            head = (head + 1) % n;
+            len--;
+            inq[i] = 0;
+            if (!visit_widths(m, &m->blk[i]))
+                continue;
+            for (int e = off[i]; e < off[i + 1]; e++)
+                if (!inq[dst[e]]) {
+                    inq[dst[e]] = 1;
+                    queue[(head + len++) % n] = dst[e];
+                }
+        }
+        int f = fix_stalled(m, cursor);
+        if (f < 0)
+            break;
+        queue[head] = f;        /* the queue is empty: go on from f and its destinations */
+        inq[f] = 1;
+        len = 1;
+        for (int e = off[f]; e < off[f + 1]; e++)
+            if (!inq[dst[e]]) {
+                inq[dst[e]] = 1;
+                queue[(head + len++) % n] = dst[e];
+            }
+    }
+    free(off);
+    free(dst);
+    free(queue);
+    free(inq);
     int rc = 0;
     for (int i = 0; i < m->n_blk; i++) {
         BlockCtx *b = &m->blk[i];
@@ -1073,6 +1171,11 @@ static int infer_widths(Cx *cx)
 
 /*---- scopes ----*/
 
+/* A scope writes DIR/<stem>.csv and .png through temporary files named
+ * ".<stem>.csv.tmp<pid>.<ns>.<n>" (trace.c): the stem leaves room for them
+ * within NAME_MAX. */
+#define STEM_MAX (NAME_MAX - 40)
+
 static int find_pidx(const BlockType *t, const char *name)
 {
     for (int k = 0; k < t->n_params; k++)
@@ -1090,6 +1193,10 @@ static int make_scopes(Cx *cx)
             m->n_scope++;
     m->scope = calloc((size_t)m->n_scope + 1, sizeof *m->scope);
     m->scope_blk = calloc((size_t)m->n_scope + 1, sizeof *m->scope_blk);
+    if (!m->scope || !m->scope_blk) {
+        m->n_scope = 0;
+        return nomem(cx);
+    }
     int s = 0;
     for (int i = 0; i < m->n_blk; i++) {
         BlockCtx *b = &m->blk[i];
@@ -1099,12 +1206,22 @@ static int make_scopes(Cx *cx)
         m->scope_blk[s++] = i;
         r->path = strdup(b->path);
         r->stem = strdup(b->path);
+        r->model = strdup(m->name);
+        r->plot = calloc((size_t)b->n_in + 1, sizeof *r->plot);
+        if (!r->path || !r->stem || !r->model || !r->plot)
+            return nomem(cx);
+        r->n_plots = b->n_in;
         for (char *c = r->stem; *c; c++)
             if (*c == '/')
                 *c = '.';
-        r->model = strdup(m->name);
-        r->n_plots = b->n_in;
-        r->plot = calloc((size_t)b->n_in + 1, sizeof *r->plot);
+        if (strlen(r->stem) > STEM_MAX) {
+            berr(cx, b, b->loc, "its files would be named '%.40s...%s.csv' (%zu bytes), longer "
+                 "than file names may be", r->stem, r->stem + strlen(r->stem) - 20,
+                 strlen(r->stem) + 4);
+            diag_hint(cx->d, "a scope's file name is its path with '/' as '.': shorten the names "
+                      "of the scope and its subsystems to %d bytes in all", STEM_MAX);
+            rc = -1;
+        }
         int it = find_pidx(b->type, "traces"), ilo = find_pidx(b->type, "ymin"), ihi = find_pidx(b->type, "ymax");
         int nlo = 0, nhi = 0;
         const double *lo = ilo >= 0 ? blk_pv(b, ilo, &nlo) : NULL;
@@ -1115,14 +1232,19 @@ static int make_scopes(Cx *cx)
         }
         for (int k = 0; k < b->n_in; k++) {
             ScopePlot *pl = &r->plot[k];
-            pl->label = strdup(b->in[k].name);
+            if (!(pl->label = strdup(b->in[k].name)))
+                return nomem(cx);
             pl->col0 = r->n_cols;
             pl->width = b->in[k].width;
             pl->ymin = nlo == 1 ? lo[0] : nlo > k ? lo[k] : NAN;
             pl->ymax = nhi == 1 ? hi[0] : nhi > k ? hi[k] : NAN;
             r->n_cols += pl->width;
         }
-        r->col = calloc((size_t)r->n_cols + 1, sizeof *r->col);
+        int n_cols = r->n_cols;
+        r->n_cols = 0;          /* until r->col is there (trace_free reads it) */
+        if (!(r->col = calloc((size_t)n_cols + 1, sizeof *r->col)))
+            return nomem(cx);
+        r->n_cols = n_cols;
         for (int k = 0; k < b->n_in; k++) {
             ScopePlot *pl = &r->plot[k];
             int nn = 0;
@@ -1140,7 +1262,8 @@ static int make_scopes(Cx *cx)
                     snprintf(buf, sizeof buf, "%s:%s", pl->label, names[j]);
                 else
                     snprintf(buf, sizeof buf, "%s[%d]", pl->label, j + 1);
-                r->col[pl->col0 + j] = strdup(buf);
+                if (!(r->col[pl->col0 + j] = strdup(buf)))
+                    return nomem(cx);
             }
         }
     }
@@ -1175,9 +1298,13 @@ static int setup_blocks(Cx *cx)
         m->nzc += b->nzc;
         b->d = calloc((size_t)b->nd + 1, sizeof *b->d);
         b->mode = calloc((size_t)b->nmode + 1, sizeof *b->mode);
+        if (!b->d || !b->mode)
+            return nomem(cx);
         for (int k = 0; k < b->n_out; k++) {
             b->out[k].y = calloc((size_t)b->out[k].width + 1, sizeof(double));
             b->out[k].ydot = calloc((size_t)b->out[k].width + 1, sizeof(double));
+            if (!b->out[k].y || !b->out[k].ydot)
+                return nomem(cx);
         }
         if (b->period < 0) {
             berr(cx, b, b->loc, "sample time must be positive (got %g)", b->period);
@@ -1187,11 +1314,14 @@ static int setup_blocks(Cx *cx)
     return rc;
 }
 
-static int init_blocks(Model *m)
+static int init_blocks(Cx *cx)
 {
+    Model *m = cx->m;
     int rc = 0;
     m->x = calloc((size_t)m->nx + 1, sizeof *m->x);
     m->dx = calloc((size_t)m->nx + 1, sizeof *m->dx);
+    if (!m->x || !m->dx)
+        return nomem(cx);
     for (int i = 0; i < m->n_blk; i++) {
         BlockCtx *b = &m->blk[i];
         if (b->type->init && b->type->init(b) != 0)
@@ -1229,6 +1359,11 @@ static int check_inputs(Cx *cx)
 Model *model_compile(Diagram *dg, const SetArg *set, int n_set, DiagList *d)
 {
     Model *m = calloc(1, sizeof *m);
+    if (!m) {
+        diag_err(d, dg->file, 0, 0, "out of memory while compiling the model");
+        dgm_free(dg);
+        return NULL;
+    }
     m->dg = dg;
     m->diag = d;
     m->file = strdup(dg->file);
@@ -1240,6 +1375,10 @@ Model *model_compile(Diagram *dg, const SetArg *set, int n_set, DiagList *d)
     int rc = 0;
 
     m->vars = ex_scope_new(NULL);
+    if (!m->file || !m->name || !cx.set_used || !m->vars) {
+        nomem(&cx);
+        goto fail;
+    }
     if (run_script(&cx, m->vars, dg) != 0 || eval_vars(&cx, m->vars, dg, dg->vars, dg->n_vars, "variable") != 0 ||
         apply_var_sets(&cx, m->vars) != 0)
         goto fail;
@@ -1247,7 +1386,10 @@ Model *model_compile(Diagram *dg, const SetArg *set, int n_set, DiagList *d)
         goto fail;
     for (int i = 0; i < m->n_blk; i++) {
         BlockCtx *b = &m->blk[i];
-        b->p = calloc((size_t)b->type->n_params + 1, sizeof *b->p);
+        if (!(b->p = calloc((size_t)b->type->n_params + 1, sizeof *b->p))) {
+            rc = nomem(&cx);
+            break;
+        }
         for (int k = 0; k < b->type->n_params; k++)
             if (eval_param(&cx, b, k) != 0)
                 rc = -1;
@@ -1257,7 +1399,7 @@ Model *model_compile(Diagram *dg, const SetArg *set, int n_set, DiagList *d)
             const char *lhs = set[k].lhs, *dot = strrchr(lhs, '.');
             char path[1024];
             snprintf(path, sizeof path, "%.*s", (int)(dot - lhs), lhs);
-            int bi = map_get(&cx.paths, path), si = -1;
+            int bi = names_get(&cx.paths, path, strlen(path)), si = -1;
             for (int j = 0; j < cx.n_sub; j++)
                 if (strncmp(cx.sub[j].prefix, path, strlen(path)) == 0 && cx.sub[j].prefix[strlen(path)] == '/' &&
                     !cx.sub[j].prefix[strlen(path) + 1])
@@ -1301,9 +1443,12 @@ Model *model_compile(Diagram *dg, const SetArg *set, int n_set, DiagList *d)
         goto fail;
     for (int i = 0; i < m->n_blk; i++) {
         BlockCtx *b = &m->blk[i];
-        default_ports(b);
-        if (b->type->ports && b->type->ports(b) != 0)
+        if (default_ports(b) != 0)
+            rc = nomem(&cx);
+        else if (b->type->ports && b->type->ports(b) != 0)
             rc = -1;
+        else if (!ports_ok(b))
+            rc = nomem(&cx);
     }
     if (rc)
         goto fail;
@@ -1317,11 +1462,19 @@ Model *model_compile(Diagram *dg, const SetArg *set, int n_set, DiagList *d)
     if (setup_blocks(&cx) != 0 || make_scopes(&cx) != 0)
         goto fail;
     sched_mark_rates(m);
-    if (init_blocks(m) != 0 || net_compile(m, d) != 0)
+    if (init_blocks(&cx) != 0 || net_compile(m, d) != 0)
         goto fail;
     /* the network slots were appended to m->nx: grow the state buffers */
-    m->x = realloc(m->x, (size_t)(m->nx + 1) * sizeof *m->x);
-    m->dx = realloc(m->dx, (size_t)(m->nx + 1) * sizeof *m->dx);
+    double *x = realloc(m->x, (size_t)(m->nx + 1) * sizeof *m->x);
+    if (x)
+        m->x = x;
+    double *dx = realloc(m->dx, (size_t)(m->nx + 1) * sizeof *m->dx);
+    if (dx)
+        m->dx = dx;
+    if (!x || !dx) {
+        nomem(&cx);
+        goto fail;
+    }
     for (int n = 0; n < m->n_net; n++)
         for (int k = 0; k < m->net[n]->nx_max; k++)
             m->x[m->net[n]->x_off + k] = m->dx[m->net[n]->x_off + k] = 0;
@@ -1341,8 +1494,7 @@ done:
     free(cx.sub);
     free(cx.bscope);
     free(cx.bsrc);
-    free(cx.paths.key);
-    free(cx.paths.val);
+    names_free(&cx.paths);
     free(cx.pkey0);
     free(cx.set_used);
     return m;

@@ -9,12 +9,24 @@
 #include <jansson.h>
 
 #include "diag.h"
+#include "names.h"
+
+/* Limits that keep any input within bounded time and memory: subsystems
+ * nested deeper than this are an error (a file that includes itself under
+ * another path would otherwise recurse until the stack overflows) ... */
+#define DGM_MAX_DEPTH   100
+/* ... and so is a model that flattens to more blocks than this (files that
+ * each include the level below twice grow exponentially). */
+#define DGM_MAX_BLOCKS  2000000
+/* Start and stop times are within +-DGM_MAX_TIME seconds (a double still
+ * resolves an eighth of a second there). */
+#define DGM_MAX_TIME    1e15
 
 typedef struct DgLoc { int line, col; } DgLoc;    /* 1-based; 0 = unknown */
 
 typedef struct DgParam {
     char   *name;
-    json_t *value;        /* borrowed from Diagram.root: number, string, bool, array, null */
+    json_t *value;        /* a reference of its own: number, string, bool, array, null */
     DgLoc   loc;          /* position of the value */
 } DgParam;
 
@@ -50,8 +62,8 @@ typedef struct DgSim {                /* NAN / NULL when not given */
 
 struct Diagram {
     char     *file;       /* path as opened (relative paths resolved against the includer) */
-    char     *text;       /* file contents, NUL-terminated */
-    json_t   *root;       /* owned */
+    char     *text;       /* file contents, NUL-terminated; NULL for an inline subsystem */
+    json_t   *root;       /* the parsed file while it is read; NULL after */
     char     *name;       /* "name", default: file stem */
     char     *init_text;  /* script text: inline, or the contents of the .m file */
     char     *init_file;  /* path of the .m file (resolved), NULL if inline or none */
@@ -62,8 +74,15 @@ struct Diagram {
     DgBlock  *blocks; int n_blocks;
     DgSignal *signals; int n_signals;
     DgNode   *nodes;  int n_nodes;
-    Diagram  *parent; /* the including diagram, NULL at the top */
+    Diagram  *parent; /* the diagram that first included it, NULL at the top */
+    /* derived by the reader */
+    Names     names;  /* block name -> index in blocks[] */
+    int       n_term[3], term0[3];     /* DG_INPORT..DG_PORT blocks: count, first */
+    long      n_flat; /* blocks once subsystems are expanded (at most DGM_MAX_BLOCKS + 1) */
+    int       refs;   /* a subsystem file is read once and shared by its instances */
 };
+
+enum { DG_INPORT, DG_OUTPORT, DG_PORT };   /* Diagram.n_term, term0 */
 
 /* Read a diagram file and, recursively, the subsystem files it references.
  * Every problem is reported to d; returns NULL if any error was found. */
@@ -71,6 +90,8 @@ Diagram *dgm_read(const char *path, DiagList *d);
 /* Read from a string (tests); `name` is used as the file name in messages. */
 Diagram *dgm_read_string(const char *text, const char *name, DiagList *d);
 void     dgm_free(Diagram *g);
+/* The block of g whose name is the first len bytes of name, or NULL. */
+const DgBlock *dgm_block(const Diagram *g, const char *name, size_t len);
 
 /* `flange set`: apply assignments "Block/Path.param=EXPR" or "NAME=EXPR"
  * (a model variable, kept in "variables") to the file at path, changing only
@@ -85,17 +106,17 @@ int dgm_set(const char *path, int n, char *const *assign, DiagList *d);
  * records them.  Columns count UTF-8 characters, as jansson's do. */
 typedef struct DgTok DgTok;
 typedef struct DgMember {
-    char   *key;          /* unescaped */
-    size_t  key_start;    /* byte offset of the key's opening quote */
-    DgLoc   key_loc;
+    char    *key;         /* unescaped */
+    unsigned key_start;   /* byte offset of the key's opening quote */
+    DgLoc    key_loc;
 } DgMember;
 struct DgTok {
-    char      kind;       /* '{' object, '[' array, '"' string, '0' number, 'l' literal */
-    size_t    start, end; /* the value's bytes: text[start, end) */
-    DgLoc     loc;        /* where the value starts */
-    int       n;          /* items or members */
+    unsigned  start, end; /* the value's bytes: text[start, end) (texts < 2 GiB) */
     DgTok    *item;       /* n array items, or the n member values of an object */
     DgMember *mem;        /* objects: the n keys, in text order */
+    DgLoc     loc;        /* where the value starts */
+    int       n;          /* items or members */
+    char      kind;       /* '{' object, '[' array, '"' string, '0' number, 'l' literal */
 };
 /* The positions of every value in a JSON text; NULL if it is not valid JSON
  * (call after jansson has accepted it). Free with dgm_tok_free. */

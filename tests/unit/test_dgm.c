@@ -244,7 +244,7 @@ static void test_full_model(void)
         return;
     CHECK_STR(g->file, FIX "driveline.json");
     CHECK_STR(g->name, "driveline");
-    CHECK(g->parent == NULL && json_is_object(g->root) && g->text && strstr(g->text, "\"flange\""));
+    CHECK(g->parent == NULL && g->root == NULL && g->text && strstr(g->text, "\"flange\""));
     CHECK_STR(g->init_file, FIX "driveline_init.m");
     CHECK_HAS(g->init_text, "J_motor = 0.014;");
     CHECK(g->init_loc.line == 5 && g->init_loc.col == 11);
@@ -569,7 +569,7 @@ static void test_subsystems(void)
         CHECK_STR(c->sub ? c->sub->file : NULL, FIX "sub_top.json");
         CHECK_STR(c->sub ? c->sub->blocks[1].name : NULL, "P");
         CHECK(c->sub && c->sub->blocks[1].loc.line == 9 && c->sub->blocks[1].loc.col == 9);
-        CHECK(c->sub && json_is_object(c->sub->root));
+        CHECK(c->sub && c->sub->root == NULL && c->sub->text == NULL);   /* values keep their own references */
         CHECK(c->n_params == 1);
         CHECK_STR(c->n_params ? c->params[0].name : NULL, "Kp");
         CHECK(c->n_params && json_integer_value(c->params[0].value) == 5 &&
