@@ -29,6 +29,7 @@ typedef enum {
     PS_SCALAR,    /* exactly one element                          */
     PS_VECTOR,    /* row or column vector (a scalar is allowed)   */
     PS_ANY,       /* any matrix                                   */
+    PS_ANY_AUTO,  /* any matrix; a NaN (null) element means "automatic" */
 } ParamShape;
 
 typedef struct ParamSpec {
@@ -36,7 +37,9 @@ typedef struct ParamSpec {
     ParamKind   kind;
     const char *deflt;    /* default as text (expression or string); NULL = required */
     ParamShape  shape;    /* PK_EXPR only                                       */
-    double      lo, hi;   /* inclusive bounds on every element; NAN = none      */
+    double      lo, hi;   /* inclusive bounds on every element; NAN = none.  Every
+                             element is finite, except that +-INFINITY as a bound
+                             makes infinity a value (a limit that is absent)    */
     const char *unit;     /* "kg*m^2"; "" if dimensionless                      */
     const char *help;     /* one line for `flange blocks NAME`                  */
     const char *choices;  /* PK_CHOICE: "sin|cos|abs"                           */

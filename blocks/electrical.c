@@ -47,7 +47,7 @@ static int switching_setup(BlockCtx *c)
 /*---- Resistor ----*/
 
 static const ParamSpec resistor_params[] = {
-    { "R", PK_EXPR, NULL, PS_SCALAR, 0.0, NAN, "Ohm",
+    { "R", PK_EXPR, NULL, PS_SCALAR, 0.0, INFINITY, "Ohm",
       "resistance (0: a short, inf: an open circuit)", NULL },
 };
 

@@ -497,8 +497,8 @@ static const BlockType rotational_backlash = {
 };
 
 static const ParamSpec hardstop_params[] = {
-    { "theta_max", PK_EXPR, "inf", PS_SCALAR, NAN, NAN, "rad", "upper limit (inf: none)", NULL },
-    { "theta_min", PK_EXPR, "-inf", PS_SCALAR, NAN, NAN, "rad", "lower limit (-inf: none)", NULL },
+    { "theta_max", PK_EXPR, "inf", PS_SCALAR, -INFINITY, INFINITY, "rad", "upper limit (inf: none)", NULL },
+    { "theta_min", PK_EXPR, "-inf", PS_SCALAR, -INFINITY, INFINITY, "rad", "lower limit (-inf: none)", NULL },
     { "theta0", PK_EXPR, "0", PS_SCALAR, NAN, NAN, "rad", "initial displacement of B relative to A", NULL },
 };
 

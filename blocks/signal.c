@@ -591,9 +591,9 @@ static const BlockType bt_demux = {
  * (constants for infinite limits). */
 enum { SAT_UPPER, SAT_LOWER, SAT_NP };
 static const ParamSpec sat_par[] = {
-    { .name = "upper", .kind = PK_EXPR, .deflt = "inf", .shape = PS_VECTOR, .lo = NAN, .hi = NAN,
+    { .name = "upper", .kind = PK_EXPR, .deflt = "inf", .shape = PS_VECTOR, .lo = -INFINITY, .hi = INFINITY,
       .unit = "", .help = "upper limit (scalar or per element); inf disables it" },
-    { .name = "lower", .kind = PK_EXPR, .deflt = "-inf", .shape = PS_VECTOR, .lo = NAN, .hi = NAN,
+    { .name = "lower", .kind = PK_EXPR, .deflt = "-inf", .shape = PS_VECTOR, .lo = -INFINITY, .hi = INFINITY,
       .unit = "", .help = "lower limit (scalar or per element); -inf disables it" },
 };
 _Static_assert(COUNT(sat_par) == SAT_NP, "Saturation parameter table");
@@ -1020,9 +1020,9 @@ enum { INT_X0, INT_UPPER, INT_LOWER, INT_NP };
 static const ParamSpec int_par[] = {
     { .name = "x0", .kind = PK_EXPR, .deflt = "0", .shape = PS_VECTOR, .lo = NAN, .hi = NAN,
       .unit = "", .help = "initial condition (scalar or per element)" },
-    { .name = "upper", .kind = PK_EXPR, .deflt = "inf", .shape = PS_VECTOR, .lo = NAN, .hi = NAN,
+    { .name = "upper", .kind = PK_EXPR, .deflt = "inf", .shape = PS_VECTOR, .lo = -INFINITY, .hi = INFINITY,
       .unit = "", .help = "upper limit of the state (scalar or per element); inf: none" },
-    { .name = "lower", .kind = PK_EXPR, .deflt = "-inf", .shape = PS_VECTOR, .lo = NAN, .hi = NAN,
+    { .name = "lower", .kind = PK_EXPR, .deflt = "-inf", .shape = PS_VECTOR, .lo = -INFINITY, .hi = INFINITY,
       .unit = "", .help = "lower limit of the state (scalar or per element); -inf: none" },
 };
 _Static_assert(COUNT(int_par) == INT_NP, "Integrator parameter table");
@@ -1357,10 +1357,10 @@ static const ParamSpec scope_par[] = {
     { .name = "traces", .kind = PK_STRLIST2, .deflt = "[]", .shape = PS_SCALAR, .lo = NAN,
       .hi = NAN, .unit = "", .help = "per plot: names of the traces of a vector input, or null "
       "([[\"a\", \"b\"], null])" },
-    { .name = "ymin", .kind = PK_EXPR, .deflt = "[]", .shape = PS_ANY, .lo = NAN, .hi = NAN,
+    { .name = "ymin", .kind = PK_EXPR, .deflt = "[]", .shape = PS_ANY_AUTO, .lo = NAN, .hi = NAN,
       .unit = "", .help = "lower end of each plot's y axis (scalar or one per plot); [] or a "
       "NaN/null element: automatic" },
-    { .name = "ymax", .kind = PK_EXPR, .deflt = "[]", .shape = PS_ANY, .lo = NAN, .hi = NAN,
+    { .name = "ymax", .kind = PK_EXPR, .deflt = "[]", .shape = PS_ANY_AUTO, .lo = NAN, .hi = NAN,
       .unit = "", .help = "upper end of each plot's y axis (scalar or one per plot); [] or a "
       "NaN/null element: automatic" },
 };

@@ -178,8 +178,8 @@ static const BlockType backlash = {
 };
 
 static const ParamSpec hardstop_params[] = {
-    { "x_max", PK_EXPR, "inf", PS_SCALAR, NAN, NAN, "m", "upper limit (inf: none)", NULL },
-    { "x_min", PK_EXPR, "-inf", PS_SCALAR, NAN, NAN, "m", "lower limit (-inf: none)", NULL },
+    { "x_max", PK_EXPR, "inf", PS_SCALAR, -INFINITY, INFINITY, "m", "upper limit (inf: none)", NULL },
+    { "x_min", PK_EXPR, "-inf", PS_SCALAR, -INFINITY, INFINITY, "m", "lower limit (-inf: none)", NULL },
     { "x0", PK_EXPR, "0", PS_SCALAR, NAN, NAN, "m", "initial displacement of B relative to A", NULL },
 };
 

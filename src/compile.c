@@ -6,6 +6,7 @@
  * The simulation itself is sim.c.
  * SPDX-License-Identifier: MIT */
 #include <limits.h>
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -387,6 +388,34 @@ static const DgParam *find_param(const DgBlock *db, const char *name)
     return NULL;
 }
 
+/* Infinity is a value only where the bound on its side is itself infinite
+ * (a limit that is absent, an open circuit); NaN only for PS_ANY_AUTO
+ * ("automatic").  Otherwise an element that is not finite -- 1/0, 1e400,
+ * 10^1000, 0/0, nan -- is an error: it would run to NaN outputs. */
+static int check_finite(Cx *cx, BlockCtx *b, const ParamSpec *ps, const PVal *pv)
+{
+    int n = pv->v.rows * pv->v.cols;
+    for (int i = 0; i < n; i++) {
+        double x = pv->v.v[i];
+        if (isfinite(x) || (x != x && ps->shape == PS_ANY_AUTO) ||
+            (x == INFINITY && ps->hi == INFINITY) || (x == -INFINITY && ps->lo == -INFINITY))
+            continue;
+        const char *got = x != x ? "NaN" : x > 0 ? "inf" : "-inf";
+        if (n > 1)
+            berr(cx, b, pv->loc, "parameter '%s': element %d is not finite (got %s)", ps->name,
+                 i + 1, got);
+        else
+            berr(cx, b, pv->loc, "parameter '%s': must be a finite number (got %s)", ps->name, got);
+        if (x != x)
+            diag_hint(cx->d, "NaN (not a number) comes from 0/0, inf - inf, 0*inf or nan");
+        else
+            diag_hint(cx->d, "numbers beyond +-1.8e308 (1e400, 10^1000) and division by zero "
+                      "give infinity; '%s' takes no infinite value", ps->name);
+        return -1;
+    }
+    return 0;
+}
+
 static int check_range(Cx *cx, BlockCtx *b, const ParamSpec *ps, PVal *pv)
 {
     int n = pv->v.rows * pv->v.cols;
@@ -398,15 +427,17 @@ static int check_range(Cx *cx, BlockCtx *b, const ParamSpec *ps, PVal *pv)
         berr(cx, b, pv->loc, "parameter '%s': must be a vector (got %dx%d)", ps->name, pv->v.rows, pv->v.cols);
         return -1;
     }
+    if (check_finite(cx, b, ps, pv) != 0)
+        return -1;
     for (int i = 0; i < n; i++) {
         double x = pv->v.v[i];
+        if (x != x)
+            continue;               /* PS_ANY_AUTO: automatic */
         if ((ps->lo == ps->lo && !(x >= ps->lo)) || (ps->hi == ps->hi && !(x <= ps->hi))) {
-            if (x != x && ps->kind == PK_EXPR && (ps->lo == ps->lo || ps->hi == ps->hi)) {
-                berr(cx, b, pv->loc, "parameter '%s': must be a number, got NaN", ps->name);
-                return -1;
-            }
             char range[96];
-            if (ps->lo == ps->lo && ps->hi == ps->hi)
+            if (ps->lo == ps->lo && ps->hi == INFINITY)
+                snprintf(range, sizeof range, ">= %g (or inf)", ps->lo);
+            else if (ps->lo == ps->lo && ps->hi == ps->hi)
                 snprintf(range, sizeof range, "between %g and %g", ps->lo, ps->hi);
             else if (ps->lo == ps->lo)
                 snprintf(range, sizeof range, ">= %g", ps->lo);
@@ -456,8 +487,8 @@ static int eval_param(Cx *cx, BlockCtx *b, int k)
     char what[300];
     snprintf(what, sizeof what, "block '%s' (blocks[%d]): parameter '%s'", b->path, b->index, ps->name);
     pv->given = dp || ov;
-    if (dp)
-        pv->loc = dp->loc;
+    if (dp && !ov)
+        pv->loc = dp->loc;      /* a --set value has no place in the file: the block's */
     if (!dp && !ov && !ps->deflt) {
         if (ps->kind == PK_STRLIST2) {   /* optional by nature: absent = all null */
             pv->n_list = 0;
@@ -474,7 +505,7 @@ static int eval_param(Cx *cx, BlockCtx *b, int k)
                    : text_to_val(cx, s, ps->deflt, "default", what, &pv->v);
         if (e != 0)
             return -1;
-        if (ps->kind == PK_BOOL && pv->v.rows * pv->v.cols != 1) {
+        if (ps->kind == PK_BOOL && (pv->v.rows * pv->v.cols != 1 || !isfinite(pv->v.v[0]))) {
             berr(cx, b, pv->loc, "parameter '%s': must be true or false", ps->name);
             return -1;
         }

@@ -3,21 +3,53 @@
 #include "diag.h"
 
 #include <stdarg.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+/* Text from a user (names, paths, expressions) may hold control
+ * characters: written as \xHH (C1 as \u0080..\u009F) so that no message
+ * can act on the terminal or break its line. */
+static void put_clean(FILE *f, const char *s)
+{
+    for (const unsigned char *p = (const unsigned char *)s; *p; p++) {
+        if (*p < 0x20 || *p == 0x7f)
+            fprintf(f, "\\x%02x", *p);
+        else if (*p == 0xC2 && p[1] >= 0x80 && p[1] <= 0x9F)
+            fprintf(f, "\\u%04x", *++p);
+        else
+            fputc(*p, f);
+    }
+}
+
+static void vput_clean(FILE *f, const char *fmt, va_list ap)
+{
+    char small[1024], *buf = small;
+    va_list aq;
+    va_copy(aq, ap);
+    int n = vsnprintf(small, sizeof small, fmt, aq);
+    va_end(aq);
+    if (n >= (int)sizeof small && (buf = malloc((size_t)n + 1)))
+        vsnprintf(buf, (size_t)n + 1, fmt, ap);
+    put_clean(f, buf ? buf : small);    /* out of memory: the message cut short */
+    if (buf != small)
+        free(buf);
+}
 
 static void emit(DiagList *d, const char *kind, const char *file, int line,
                  int col, const char *fmt, va_list ap)
 {
     FILE *f = d && d->out ? d->out : stderr;
-    if (file && line > 0 && col > 0)
-        fprintf(f, "%s:%d:%d: ", file, line, col);
-    else if (file && line > 0)
-        fprintf(f, "%s:%d: ", file, line);
-    else if (file)
-        fprintf(f, "%s: ", file);
+    if (file) {
+        put_clean(f, file);
+        if (line > 0 && col > 0)
+            fprintf(f, ":%d:%d", line, col);
+        else if (line > 0)
+            fprintf(f, ":%d", line);
+        fputs(": ", f);
+    }
     fprintf(f, "%s: ", kind);
-    vfprintf(f, fmt, ap);
+    vput_clean(f, fmt, ap);
     fputc('\n', f);
 }
 
@@ -49,7 +81,7 @@ void diag_hint(DiagList *d, const char *fmt, ...)
     va_list ap;
     va_start(ap, fmt);
     fputs("  hint: ", f);
-    vfprintf(f, fmt, ap);
+    vput_clean(f, fmt, ap);
     fputc('\n', f);
     va_end(ap);
 }
