@@ -96,9 +96,22 @@ const DgBlock *dgm_block(const Diagram *g, const char *name, size_t len);
 /* `flange set`: apply assignments "Block/Path.param=EXPR" or "NAME=EXPR"
  * (a model variable, kept in "variables") to the file at path, changing only
  * the bytes of the values concerned (or inserting one line for a new key),
- * and replace the file atomically.  Returns 0 or -1 after reporting to d;
- * on error the file is untouched. */
-int dgm_set(const char *path, int n, char *const *assign, DiagList *d);
+ * check that the model has no errors it did not have before (read and
+ * compiled as `flange check` does), and replace the file atomically with
+ * one of the same mode and owner, under an exclusive lock on the file (two
+ * sets take turns).  A read-only file is refused unless force.  Returns 0
+ * or -1 after reporting to d; on error the file is untouched. */
+int dgm_set(const char *path, int n, char *const *assign, int force, DiagList *d);
+
+/* The text of g's file (a top-level diagram) with the assignments applied,
+ * as dgm_set writes it but neither checked nor written; NULL after
+ * reporting to d. */
+char *dgm_edit_text(const Diagram *g, int n, char *const *assign, DiagList *d);
+
+/* name made safe as one component of a path (the default output folder
+ * out/<name>): '/', '\' and control characters as '_', no leading '.', at
+ * most n - 1 bytes (cut at a character boundary), never empty. */
+void dgm_safe_name(const char *name, char *buf, size_t n);
 
 /*---- positions (dgm_read.c), shared with dgm_edit.c ----*/
 

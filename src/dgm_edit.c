@@ -14,10 +14,12 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include "diag.h"
+#include "model.h"
 #include "registry.h"
 
 /* One step from a container to a child: a member key or an array index. */
@@ -43,11 +45,21 @@ static int set_err(const Set *s, DgLoc at, const char *fmt, ...)
 
 /*---- text edits ----*/
 
+/* Out of memory, these return NULL, and so do they when given a NULL. */
+
 /* text with bytes [a, b) replaced by ins (a new allocation; text is freed). */
 static char *replace_bytes(char *text, size_t a, size_t b, const char *ins)
 {
+    if (!text || !ins) {
+        free(text);
+        return NULL;
+    }
     size_t n = strlen(text), k = strlen(ins);
     char *out = malloc(n - (b - a) + k + 1);
+    if (!out) {
+        free(text);
+        return NULL;
+    }
     memcpy(out, text, a);
     memcpy(out + a, ins, k);
     memcpy(out + a + k, text + b, n - b + 1);
@@ -69,9 +81,12 @@ static char *line_indent(const char *text, size_t off)
 
 static char *cat(const char *a, const char *b, const char *c, const char *d, const char *e)
 {
+    if (!a || !b || !c || !d || !e)
+        return NULL;
     size_t n = strlen(a) + strlen(b) + strlen(c) + strlen(d) + strlen(e);
     char *s = malloc(n + 1);
-    snprintf(s, n + 1, "%s%s%s%s%s", a, b, c, d, e);
+    if (s)
+        snprintf(s, n + 1, "%s%s%s%s%s", a, b, c, d, e);
     return s;
 }
 
@@ -83,7 +98,9 @@ static char *insert_member(char *text, const DgTok *obj, const char *key, const 
                            int before)
 {
     char *member = cat(key, ": ", val, "", ""), *ins, *out;
-    if (obj->n == 0) {
+    if (!text) {
+        ins = out = NULL;
+    } else if (obj->n == 0) {
         ins = cat("{ ", member, " }", "", "");
         out = replace_bytes(text, obj->start, obj->end, ins);
     } else if (before >= 0) {
@@ -409,6 +426,12 @@ static int apply(const Set *s, const Diagram *g, char **text)
         goto out;
     }
     DgTok *root = dgm_tok_parse(*text, strlen(*text));
+    if (!root) {
+        set_err(s, (DgLoc){ 0, 0 }, "%s", errno == ENOMEM ? "out of memory" : "internal error: "
+                "the edited text is not JSON");
+        free(key);
+        goto out;
+    }
     const DgTok *obj = walk(root, tg.step, tg.n_step), *cur;
     int before = -1;
     if (!obj && variable && root && root->kind == '{') {
@@ -417,7 +440,7 @@ static int apply(const Set *s, const Diagram *g, char **text)
         dgm_tok_get(root, "blocks", &before);
         int anchor = before >= 0 ? before : root->n - 1;
         char *ind = anchor >= 0 ? line_indent(*text, root->mem[anchor].key_start) : strdup("");
-        char *ind2 = cat(ind, *ind ? ind : "  ", "", "", "");
+        char *ind2 = ind ? cat(ind, *ind ? ind : "  ", "", "", "") : NULL;
         char *body;
         if (anchor < 0 || root->mem[anchor].key_loc.line == root->loc.line) {
             body = cat("{ ", key, ": ", val, " }");
@@ -442,6 +465,8 @@ static int apply(const Set *s, const Diagram *g, char **text)
     }
     dgm_tok_free(root);
     free(key);
+    if (!*text)
+        rc = set_err(s, (DgLoc){ 0, 0 }, "out of memory");
 out:
     free(val);
     free(lhs);
@@ -451,9 +476,11 @@ out:
 
 /*---- writing ----*/
 
-/* Replace path by text atomically: a temporary file in the same directory,
- * flushed to disk, then renamed over the original. */
-static int write_atomic(const char *path, const char *text, DiagList *d)
+/* Replace path by text atomically: a temporary file in the same directory
+ * with the original's owner and mode, flushed to disk, then renamed over the
+ * original (st: the original's, as locked). */
+static int replace_file(const char *path, const char *text, const struct stat *st, int force,
+                        DiagList *d)
 {
     char real[PATH_MAX];
     const char *target = realpath(path, real) ? real : path;
@@ -462,9 +489,11 @@ static int write_atomic(const char *path, const char *text, DiagList *d)
     const char *base = slash ? slash + 1 : target;
     size_t nt = nd + strlen(base) + 16;
     char *tmp = malloc(nt);
+    if (!tmp) {
+        diag_err(d, path, 0, 0, "out of memory (the file is unchanged)");
+        return -1;
+    }
     snprintf(tmp, nt, "%.*s%s.%s.XXXXXX", (int)nd, target, slash ? "/" : "", base);
-    struct stat st;
-    int have_mode = stat(target, &st) == 0;
     int fd = mkstemp(tmp);
     if (fd < 0) {
         diag_err(d, path, 0, 0, "cannot create a temporary file next to it: %s", strerror(errno));
@@ -480,7 +509,20 @@ static int write_atomic(const char *path, const char *text, DiagList *d)
         else if (k > 0)
             done += (size_t)k;
     }
-    if (!e && have_mode && fchmod(fd, st.st_mode & 07777) != 0)
+    /* the owner first: changing it clears set-id bits, which the mode restores */
+    if (!e && (st->st_uid != geteuid() || st->st_gid != getegid()) &&
+        fchown(fd, st->st_uid, st->st_gid) != 0) {
+        if (!force) {
+            diag_err(d, path, 0, 0, "cannot keep its owner and group (%ld:%ld) in the new file: "
+                     "%s (the file is unchanged)", (long)st->st_uid, (long)st->st_gid, strerror(errno));
+            diag_hint(d, "flange set --force replaces it anyway, owned by you");
+            e = -1;
+        } else {
+            diag_warn(d, path, 0, 0, "the new file is owned by you, not %ld:%ld", (long)st->st_uid,
+                      (long)st->st_gid);
+        }
+    }
+    if (!e && fchmod(fd, st->st_mode & 07777) != 0)
         e = errno;
     if (!e && fsync(fd) != 0)
         e = errno;
@@ -489,13 +531,14 @@ static int write_atomic(const char *path, const char *text, DiagList *d)
     if (!e && rename(tmp, target) != 0)
         e = errno;
     if (e) {
-        diag_err(d, path, 0, 0, "cannot write the file: %s (it is unchanged)", strerror(e));
+        if (e > 0)
+            diag_err(d, path, 0, 0, "cannot write the file: %s (it is unchanged)", strerror(e));
         unlink(tmp);
         free(tmp);
         return -1;
     }
     char *dir = nd ? strndup(target, nd) : strdup(slash ? "/" : ".");
-    int dfd = open(dir, O_RDONLY | O_DIRECTORY);
+    int dfd = dir ? open(dir, O_RDONLY | O_DIRECTORY) : -1;
     if (dfd >= 0) {                     /* make the rename itself durable */
         fsync(dfd);
         close(dfd);
@@ -505,47 +548,181 @@ static int write_atomic(const char *path, const char *text, DiagList *d)
     return 0;
 }
 
-int dgm_set(const char *path, int n, char *const *assign, DiagList *d)
+/* An exclusive lock on the model file, so that two `flange set` on it take
+ * turns instead of one losing the other's edit.  The lock is on the file
+ * that path names once it is held: a set that waited while the other
+ * replaced the file locks the new one.  The descriptor, or -1. */
+static int lock_model(const char *path, struct stat *st, DiagList *d)
 {
-    Diagram *g = dgm_read(path, d);
-    if (!g) {
-        diag_err(d, path, 0, 0, "not changed: the file has errors");
+    for (int attempt = 0; attempt < 1000; attempt++) {
+        int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+        if (fd < 0 || fstat(fd, st) != 0) {
+            diag_err(d, path, 0, 0, "cannot read the diagram file: %s", strerror(errno));
+            if (fd >= 0)
+                close(fd);
+            return -1;
+        }
+        if (!S_ISREG(st->st_mode)) {
+            diag_err(d, path, 0, 0, "cannot edit it: it is not a regular file");
+            close(fd);
+            return -1;
+        }
+        int rc;
+        while ((rc = flock(fd, LOCK_EX)) != 0 && errno == EINTR)
+            ;
+        struct stat now;
+        if (rc != 0) {
+            diag_err(d, path, 0, 0, "cannot lock the file for editing: %s", strerror(errno));
+            close(fd);
+            return -1;
+        }
+        if (stat(path, &now) == 0 && now.st_dev == st->st_dev && now.st_ino == st->st_ino)
+            return fd;
+        close(fd);                      /* replaced while we waited: lock the new file */
+    }
+    diag_err(d, path, 0, 0, "cannot lock the file for editing: it keeps being replaced");
+    return -1;
+}
+
+/* The errors of reading and compiling text as the model at path, one entry
+ * per error (its message without the position, then its hints), each entry
+ * a line of *msgs; *shown gets them as printed.  The count. */
+static int model_errors(const char *path, const char *text, char **shown)
+{
+    char *buf = NULL;
+    size_t len = 0;
+    DiagList q = { open_memstream(&buf, &len), 0, 0, 1 };
+    if (!q.out) {
+        *shown = NULL;
         return -1;
     }
+    Diagram *g = dgm_read_string(text, path, &q);
+    Model *m = g ? model_compile(g, NULL, 0, &q) : NULL;
+    model_free(m);
+    fclose(q.out);
+    *shown = buf;
+    return q.n_err;
+}
+
+/* The message of the error line at s (after "error: "), its length in *n. */
+static const char *error_text(const char *s, size_t *n)
+{
+    const char *e = strstr(s, "error: ");
+    const char *end = strchr(s, '\n');
+    if (!end)
+        end = s + strlen(s);
+    if (!e || e > end)
+        e = s;
+    else
+        e += 7;
+    *n = (size_t)(end - e);
+    return e;
+}
+
+/* Print the errors (with their hints) of `after` that `before` does not
+ * have; their number. */
+static int new_errors(const char *before, const char *after, DiagList *d)
+{
+    FILE *f = d->out ? d->out : stderr;
+    int n = 0, show = 0;
+    for (const char *l = after; l && *l;) {
+        const char *nl = strchr(l, '\n');
+        size_t ll = nl ? (size_t)(nl - l + 1) : strlen(l);
+        if (strncmp(l, "  hint: ", 8) != 0) {
+            size_t n1;
+            const char *m1 = error_text(l, &n1);
+            show = 1;
+            for (const char *o = before; o && *o && show;) {
+                size_t n2;
+                const char *m2 = error_text(o, &n2);
+                show = !(n1 == n2 && memcmp(m1, m2, n1) == 0);
+                o = strchr(o, '\n');
+                o = o ? o + 1 : NULL;
+            }
+            n += show;
+        }
+        if (show)
+            fwrite(l, 1, ll, f);
+        l += ll;
+    }
+    d->n_err += n;
+    return n;
+}
+
+/* The edit must leave the model without errors it did not have before:
+ * read and compiled as `flange check` does.  0, or -1 after reporting. */
+static int check_edit(const char *path, const char *before, const char *after, DiagList *d)
+{
+    char *shown_after = NULL, *shown_before = NULL;
+    int rc = 0, n_after = model_errors(path, after, &shown_after);
+    if (n_after != 0) {
+        int n_before = model_errors(path, before, &shown_before);
+        if (n_after < 0 || n_before < 0) {
+            diag_err(d, path, 0, 0, "out of memory while checking the edit (the file is unchanged)");
+            rc = -1;
+        } else if (new_errors(shown_before, shown_after, d) > 0) {
+            diag_err(d, path, 0, 0, "not changed: the edit leaves the model with %s errors",
+                     n_before ? "new" : "these");
+            rc = -1;
+        }
+    }
+    free(shown_after);
+    free(shown_before);
+    return rc;
+}
+
+char *dgm_edit_text(const Diagram *g, int n, char *const *assign, DiagList *d)
+{
     char *text = strdup(g->text);
+    if (!text) {
+        diag_err(d, g->file, 0, 0, "out of memory (the file is unchanged)");
+        return NULL;
+    }
     int rc = 0;
-    for (int k = 0; k < n; k++) {
-        Set s = { path, assign[k], d };
+    for (int k = 0; k < n && text; k++) {
+        Set s = { g->file, assign[k], d };
         if (apply(&s, g, &text) < 0)
             rc = -1;
     }
-    if (rc == 0) {
-        /* The edit must read back as a valid diagram before it replaces the file. */
-        json_error_t je;
-        json_t *j = json_loadb(text, strlen(text), JSON_REJECT_DUPLICATES, &je);
-        char *buf = NULL;
-        size_t len = 0;
-        DiagList q = { open_memstream(&buf, &len), 0, 0, 1 };
-        Diagram *back = j && q.out ? dgm_read_string(text, path, &q) : NULL;
-        if (q.out)
-            fclose(q.out);
-        if (buf)
-            buf[strcspn(buf, "\n")] = 0;      /* its first message */
-        if (!j)
-            diag_err(d, path, 0, 0, "internal error: the edited text is not JSON (%s); "
-                     "the file is unchanged", je.text);
-        else if (!back)
-            diag_err(d, path, 0, 0, "internal error: the edited text does not read back (%s); "
-                     "the file is unchanged", buf ? buf : "?");
-        else if (strcmp(text, g->text) != 0)
-            rc = write_atomic(path, text, d);
-        if (!j || !back)
-            rc = -1;
-        json_decref(j);
-        dgm_free(back);
-        free(buf);
+    if (rc == 0 && text)
+        return text;
+    free(text);
+    return NULL;
+}
+
+int dgm_set(const char *path, int n, char *const *assign, int force, DiagList *d)
+{
+    struct stat st;
+    int lock = lock_model(path, &st, d);
+    if (lock < 0)
+        return -1;
+    int rc = -1;
+    char *text = NULL;
+    Diagram *g = NULL;
+    if (!force && (!(st.st_mode & 0222) || access(path, W_OK) != 0)) {
+        diag_err(d, path, 0, 0, "not changed: the file is read-only (mode %04o%s)",
+                 (unsigned)(st.st_mode & 07777), access(path, W_OK) != 0 ? ", not writable by you" : "");
+        diag_hint(d, "flange set --force replaces it anyway, keeping its mode");
+        goto out;
     }
+    if (!(g = dgm_read(path, d))) {
+        diag_err(d, path, 0, 0, "not changed: the file has errors");
+        goto out;
+    }
+    if (!(text = dgm_edit_text(g, n, assign, d)))
+        goto out;
+    rc = 0;
+    if (strcmp(text, g->text) == 0)
+        goto out;                       /* nothing to change */
+    if ((rc = check_edit(path, g->text, text, d)) != 0)
+        goto out;
+    if (st.st_nlink > 1)
+        diag_warn(d, path, 0, 0, "it has %ld hard links: the edit replaces this name's file, "
+                  "the other links keep the old contents", (long)st.st_nlink);
+    rc = replace_file(path, text, &st, force, d);
+out:
     free(text);
     dgm_free(g);
+    close(lock);                        /* and with it the lock */
     return rc;
 }

@@ -1982,3 +1982,31 @@ void dgm_free(Diagram *g)
     json_decref(g->root);
     free(g);
 }
+
+void dgm_safe_name(const char *name, char *buf, size_t n)
+{
+    size_t k = 0;
+    for (const unsigned char *p = (const unsigned char *)name; *p && k + 1 < n; p++) {
+        unsigned char ch = *p;
+        int ctl = ch < 0x20 || ch == 0x7f || (ch == 0xC2 && p[1] >= 0x80 && p[1] <= 0x9F);
+        if (ctl && ch == 0xC2)
+            p++;
+        int bad = ctl || ch == '/' || ch == '\\' || (k == 0 && ch == '.');
+        buf[k] = bad ? '_' : (char)ch;
+        k++;
+    }
+    if (name[0] && strlen(name) >= n) {     /* cut: drop a character left incomplete */
+        size_t j = k;
+        while (j > 0 && ((unsigned char)buf[j - 1] & 0xC0) == 0x80)
+            j--;
+        if (j > 0 && (unsigned char)buf[j - 1] >= 0xC0) {
+            unsigned char lead = (unsigned char)buf[j - 1];
+            size_t want = lead >= 0xF0 ? 4 : lead >= 0xE0 ? 3 : 2;
+            if (k - (j - 1) < want)
+                k = j - 1;
+        }
+    }
+    if (k == 0)
+        buf[k++] = '_';
+    buf[k] = 0;
+}

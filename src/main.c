@@ -61,12 +61,17 @@ static const char usage_check[] =
     "networks, sorting) without simulating. Exit code 0 if it is valid.\n";
 
 static const char usage_set[] =
-    "usage: flange set MODEL ASSIGNMENT...\n"
+    "usage: flange set MODEL [--force] ASSIGNMENT...\n"
     "\n"
     "Rewrites MODEL in place, changing only the values concerned:\n"
     "  BLOCK.PARAM=EXPR       a block parameter ('Sub/Block.param' inside subsystems)\n"
     "  NAME=EXPR              a model variable (kept under \"variables\")\n"
-    "The file is replaced atomically; on any error it is left as it was.\n";
+    "The edited model is checked as `flange check` does; an edit that leaves it\n"
+    "with errors it did not have is refused, and on any error the file is left\n"
+    "as it was.  The edit replaces the file (a new file under the same name, with\n"
+    "the same mode and owner): other hard links keep the old contents.  Two\n"
+    "`flange set` on one file take turns (a lock on the file).\n"
+    "  --force                also edit a read-only file\n";
 
 static const char usage_blocks[] =
     "usage: flange blocks [NAME]\n"
@@ -128,11 +133,13 @@ static int parse_run(int argc, char **argv, RunArgs *a, const char *usage, int f
                 return usage_error(usage, "too many --set options (%s)", "256 at most");
             *eq = 0;
             a->set[a->n_set++] = (SetArg){ argv[i], eq + 1 };
-        } else if (full && (strcmp(s, "-o") == 0 || strcmp(s, "--out") == 0) && more)
-            a->out = argv[++i];
-        else if (full && strcmp(s, "--stop") == 0 && more) {
-            if (!parse_num(argv[++i], &a->stop) || !(a->stop > 0))
-                return usage_error(usage, "--stop needs a positive time in seconds, got '%s'", argv[i]);
+        } else if (full && (strcmp(s, "-o") == 0 || strcmp(s, "--out") == 0) && more) {
+            if (!*(a->out = argv[++i]))
+                return usage_error(usage, "%s needs a folder, got an empty name", s);
+        } else if (full && strcmp(s, "--stop") == 0 && more) {
+            if (!parse_num(argv[++i], &a->stop) || !(a->stop > 0) || !(a->stop <= DGM_MAX_TIME))
+                return usage_error(usage, "--stop needs a positive time in seconds (at most 1e15), got '%s'",
+                                   argv[i]);
         } else if (full && strcmp(s, "--no-png") == 0)
             a->png = 0;
         else if (full && strcmp(s, "--hold") == 0 && more) {
@@ -164,6 +171,8 @@ static int parse_run(int argc, char **argv, RunArgs *a, const char *usage, int f
                     return usage_error(usage, "option '%s' needs a value", s);
             return usage_error(usage, "unknown option '%s'", s);
         }
+        else if (!a->model && !*s)
+            return usage_error(usage, "%s", "the model path is empty");
         else if (!a->model)
             a->model = s;
         else
@@ -230,8 +239,11 @@ static int cmd_run(int argc, char **argv, int check_only)
         char dir[4096];
         if (a.out)
             snprintf(dir, sizeof dir, "%s", a.out);
-        else
-            snprintf(dir, sizeof dir, "out/%s", m->name);
+        else {
+            char name[256];
+            dgm_safe_name(m->name, name, sizeof name);
+            snprintf(dir, sizeof dir, "out/%s", name);
+        }
         OutOpts oo = { .png = a.png, .hold = a.hold, .width = a.width, .height = a.height,
                        .t0 = a.t0, .t1 = a.t1, .n_cursors = a.n_cursors,
                        .cursor = { a.cursor[0], a.cursor[1] } };
@@ -254,23 +266,30 @@ static int cmd_run(int argc, char **argv, int check_only)
 
 static int cmd_set(int argc, char **argv)
 {
-    if (argc >= 1 && is_help(argv[0])) {
-        fputs(usage_set, stdout);
-        return 0;
-    }
-    if (argc < 2)
-        return usage_error(usage_set, "%s", argc ? "no assignment given" : "no model given");
-    for (int i = 1; i < argc; i++) {
+    const char *model = NULL;
+    char **assign = argv;               /* the assignments, gathered in place */
+    int force = 0, n = 0;
+    for (int i = 0; i < argc; i++) {
         if (is_help(argv[i])) {
             fputs(usage_set, stdout);
             return 0;
         }
-        const char *eq = strchr(argv[i], '=');
-        if (!eq || eq == argv[i] || !eq[1])
-            return usage_error(usage_set, "an assignment is NAME=EXPR or BLOCK.PARAM=EXPR, got '%s'", argv[i]);
+        if (strcmp(argv[i], "--force") == 0) {
+            force = 1;
+        } else if (!model) {
+            if (!*(model = argv[i]))
+                return usage_error(usage_set, "%s", "the model path is empty");
+        } else {
+            const char *eq = strchr(argv[i], '=');
+            if (!eq || eq == argv[i] || !eq[1])
+                return usage_error(usage_set, "an assignment is NAME=EXPR or BLOCK.PARAM=EXPR, got '%s'", argv[i]);
+            assign[n++] = argv[i];
+        }
     }
+    if (!model || !n)
+        return usage_error(usage_set, "%s", model ? "no assignment given" : "no model given");
     DiagList d = { 0 };
-    return dgm_set(argv[0], argc - 1, argv + 1, &d) == 0 ? 0 : 1;
+    return dgm_set(model, n, assign, force, &d) == 0 ? 0 : 1;
 }
 
 /*---- blocks ----*/

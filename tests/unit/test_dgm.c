@@ -689,16 +689,27 @@ static void tmp_remove(Tmp *t)
  * in place of `n_old` lines from 1-based line `line`. */
 #define SET_OK(path, assign, line, n_old, want) do { \
     char *a_ = slurp(path); Cap c_; cap_begin(&c_); char *as_[] = { (char *)(assign) }; \
-    int rc_ = dgm_set((path), 1, as_, &c_.d); char *o_ = cap_end(&c_); \
+    int rc_ = dgm_set((path), 1, as_, 0, &c_.d); char *o_ = cap_end(&c_); \
     CHECK(rc_ == 0); CHECK_STR(o_ ? o_ : "", ""); \
     char *b_ = slurp(path); int f_, na_; char *d_ = line_diff(a_, b_, &f_, &na_); \
     CHECK(f_ == (line) - 1); CHECK(na_ == (n_old)); CHECK_STR(d_, (want)); \
     free(a_); free(b_); free(d_); free(o_); } while (0)
 
+/* The text an edit gives (dgm_edit_text: not checked, not written): the
+ * diff as in SET_OK, and the file untouched. */
+#define TEXT_OK(path, assign, line, n_old, want) do { \
+    char *a_ = slurp(path); Cap c_; cap_begin(&c_); char *as_[] = { (char *)(assign) }; \
+    Diagram *g_ = dgm_read((path), &c_.d); char *t_ = g_ ? dgm_edit_text(g_, 1, as_, &c_.d) : NULL; \
+    char *o_ = cap_end(&c_); CHECK(t_ != NULL); CHECK_STR(o_ ? o_ : "", ""); \
+    int f_, na_; char *d_ = line_diff(a_, t_, &f_, &na_); \
+    CHECK(f_ == (line) - 1); CHECK(na_ == (n_old)); CHECK_STR(d_, (want)); \
+    char *b_ = slurp(path); CHECK(a_ && b_ && strcmp(a_, b_) == 0); \
+    dgm_free(g_); free(a_); free(b_); free(d_); free(o_); free(t_); } while (0)
+
 /* A set that must fail with frag and leave the file exactly as it was. */
 #define SET_ERR(path, n, assigns, frag) do { \
     char *a_ = slurp(path); Cap c_; cap_begin(&c_); \
-    int rc_ = dgm_set((path), (n), (assigns), &c_.d); char *o_ = cap_end(&c_); \
+    int rc_ = dgm_set((path), (n), (assigns), 0, &c_.d); char *o_ = cap_end(&c_); \
     CHECK(rc_ == -1); CHECK_HAS(o_, (frag)); char *b_ = slurp(path); \
     CHECK(a_ && b_ && strcmp(a_, b_) == 0); free(a_); free(b_); free(o_); } while (0)
 
@@ -722,9 +733,9 @@ static void test_set(void)
            "    { \"type\": \"Inertia\", \"name\": \"Motor\", \"J\": \".5\", \"w0\": 0, \"theta0\": -0.5 },");
     SET_OK(m, "To rpm.K=60/(2*pi)", 18, 1,
            "    { \"type\": \"Gain\", \"name\": \"To rpm\", \"K\": \"60/(2*pi)\" },");
-    SET_OK(m, "Torque demand.value=say \"hi\" \\ now", 12, 1,
+    TEXT_OK(m, "Torque demand.value=say \"hi\" \\ now", 12, 1,
            "    { \"type\": \"Constant\", \"name\": \"Torque demand\", \"value\": \"say \\\"hi\\\" \\\\ now\" },");
-    SET_OK(m, "Scope.inputs=[\"a\",\"b c\"]", 19, 1,
+    TEXT_OK(m, "Scope.inputs=[\"a\",\"b c\"]", 19, 1,
            "    { \"type\": \"Scope\", \"name\": \"Scope\", \"inputs\": [\"a\", \"b c\"] }");
     SET_OK(m, "T_demand=20", 8, 1, "    \"T_demand\": 20,");
     SET_OK(m, "k_new=[1 2 3]", 9, 1, "    \"c_shaft\": \"4 * c_base\",\n    \"k_new\": \"[1 2 3]\"");
@@ -736,7 +747,7 @@ static void test_set(void)
     char *two[] = { "Motor.J=1", "Motor.w0=2" };
     Cap cap;
     cap_begin(&cap);
-    CHECK(dgm_set(m, 2, two, &cap.d) == 0);
+    CHECK(dgm_set(m, 2, two, 0, &cap.d) == 0);
     free(cap_end(&cap));
     char *now = slurp(m);
     CHECK_HAS(now, "    { \"type\": \"Inertia\", \"name\": \"Motor\", \"J\": 1, \"w0\": 2, \"theta0\": -0.5 },\n");
@@ -782,7 +793,7 @@ static void test_set(void)
     /* Subsystems: inside an inline one, a mask value, one in a file. */
     const char *s = t.sub;
     SET_OK(s, "Ctrl/P.K=7", 9, 1, "        { \"type\": \"Gain\", \"name\": \"P\", \"K\": 7 },");
-    SET_OK(s, "Ctrl.Kp=Kp_base", 16, 1, "      \"Kp\": \"Kp_base\" },");
+    TEXT_OK(s, "Ctrl.Kp=Kp_base", 16, 1, "      \"Kp\": \"Kp_base\" },");
     SET_OK(s, "Shaft.k_scale=2", 17, 1,
            "    { \"type\": \"Subsystem\", \"name\": \"Shaft\", \"file\": \"lib/shaft.json\", \"c\": 300, \"k_scale\": 2 },");
     SET_OK(s, "gain=3", 3, 0, "  \"variables\": {\n    \"gain\": 3\n  },");
@@ -827,7 +838,7 @@ static void test_set(void)
         snprintf(as, sizeof as, "X.%s=%s", ps->name, first);
         char *cok[] = { as };
         cap_begin(&cap);
-        CHECK(dgm_set(mm, 1, cok, &cap.d) == 0);
+        CHECK(dgm_set(mm, 1, cok, 0, &cap.d) == 0);
         free(cap_end(&cap));
         char *txt = slurp(mm);
         snprintf(frag, sizeof frag, "\"%s\": \"%s\" }", ps->name, first);
@@ -842,7 +853,7 @@ static void test_set(void)
         snprintf(as, sizeof as, "X.%s=true", ps->name);
         char *bok[] = { as };
         cap_begin(&cap);
-        CHECK(dgm_set(mm, 1, bok, &cap.d) == 0);
+        CHECK(dgm_set(mm, 1, bok, 0, &cap.d) == 0);
         free(cap_end(&cap));
         char *txt = slurp(mm);
         snprintf(frag, sizeof frag, "\"%s\": true }", ps->name);
