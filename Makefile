@@ -61,6 +61,14 @@ $(B)/render/%.o: render/%.c $(wildcard render/*.h)
 $(B)/tests/test_render: tests/unit/test_render.c $(ENGINE_O) $(BLOCKS_O) $(RENDER_O) tests/unit/minitest.h
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(RENDER_CFLAGS) -Itests/unit -o $@ $< $(ENGINE_O) $(BLOCKS_O) $(RENDER_O) $(ENGINE_LIBS) $(RENDER_LIBS)
+# The failure-injection test wraps the allocator and the engine's phases at
+# link time (tests/unit/test_alloc_fail.c).
+FAILINJ_WRAP = malloc calloc realloc free strdup strndup posix_memalign open_memstream \
+               net_compile net_start sim_run strbuffer_append_byte
+$(B)/tests/test_alloc_fail: tests/unit/test_alloc_fail.c $(ENGINE_O) $(BLOCKS_O) tests/unit/minitest.h
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -Itests/unit -no-pie -o $@ $< $(ENGINE_O) $(BLOCKS_O) $(ENGINE_LIBS) \
+	    $(foreach w,$(FAILINJ_WRAP),-Wl,--wrap=$(w))
 $(B)/tests/%: tests/unit/%.c $(ENGINE_O) $(BLOCKS_O) tests/unit/minitest.h
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -Itests/unit -o $@ $< $(ENGINE_O) $(BLOCKS_O) $(ENGINE_LIBS)

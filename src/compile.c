@@ -1261,18 +1261,17 @@ static int make_scopes(Cx *cx)
             berr(cx, b, b->loc, "ymin/ymax need one value per plot (%d plots) or one for all", b->n_in);
             rc = -1;
         }
+        int n_cols = 0;         /* r->n_cols once r->col is there (trace_free reads it) */
         for (int k = 0; k < b->n_in; k++) {
             ScopePlot *pl = &r->plot[k];
             if (!(pl->label = strdup(b->in[k].name)))
                 return nomem(cx);
-            pl->col0 = r->n_cols;
+            pl->col0 = n_cols;
             pl->width = b->in[k].width;
             pl->ymin = nlo == 1 ? lo[0] : nlo > k ? lo[k] : NAN;
             pl->ymax = nhi == 1 ? hi[0] : nhi > k ? hi[k] : NAN;
-            r->n_cols += pl->width;
+            n_cols += pl->width;
         }
-        int n_cols = r->n_cols;
-        r->n_cols = 0;          /* until r->col is there (trace_free reads it) */
         if (!(r->col = calloc((size_t)n_cols + 1, sizeof *r->col)))
             return nomem(cx);
         r->n_cols = n_cols;

@@ -588,7 +588,7 @@ static int load_text(const char *path, char **text, size_t *len, char *why, size
     close(fd);
     if (e) {
         free(s);
-        snprintf(why, nwhy, "%s", strerror(e));
+        snprintf(why, nwhy, "%s", e == ENOMEM ? "out of memory" : strerror(e));
         return -1;
     }
     s[n] = 0;
@@ -713,10 +713,8 @@ static void syntax_fallback(Rd *rd, FileRd *f)
         rd_nomem(rd, f->path);
     else if (!all)
         syntax_error(rd, f->path, f->text, f->len, &je);
-    else {
-        diag_err(rd->d, f->path, 0, 0, "internal error: a value does not parse on its own");
-        rd->n_err++;
-    }
+    else
+        rd_nomem(rd, f->path);      /* the file parses: the value failed for want of memory */
     json_decref(all);
     f->syntax = 1;
 }

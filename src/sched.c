@@ -19,23 +19,32 @@ static int add_dep(int **deps, int *nd, int *cap, int v)
         if ((*deps)[k] == v)
             return 0;
     if (*nd == *cap) {
-        *cap = *cap ? 2 * *cap : 8;
-        *deps = realloc(*deps, (size_t)*cap * sizeof **deps);
+        int c = *cap ? 2 * *cap : 8;
+        int *d = realloc(*deps, (size_t)c * sizeof **deps);
+        if (!d)
+            return -1;
+        *deps = d;
+        *cap = c;
     }
     (*deps)[(*nd)++] = v;
     return 1;
 }
 
-static void build_graph(Model *m, Graph *gr)
+/* 0, or -1 when out of memory (gr is then empty). */
+static int build_graph(Model *m, Graph *gr)
 {
-    int n = m->n_blk;
+    int n = m->n_blk, rc = 0;
     int **deps = calloc((size_t)n + 1, sizeof *deps);
     int *nd = calloc((size_t)n + 1, sizeof *nd), *cap = calloc((size_t)n + 1, sizeof *cap);
-    for (int i = 0; i < n; i++) {
+    gr->off = gr->adj = NULL;
+    if (!deps || !nd || !cap)
+        rc = -1;
+    for (int i = 0; i < n && rc == 0; i++) {
         BlockCtx *b = &m->blk[i];
         for (int k = 0; k < b->n_in; k++)
-            if (b->in[k].feedthrough && b->in[k].src_blk >= 0)
-                add_dep(&deps[i], &nd[i], &cap[i], b->in[k].src_blk);
+            if (b->in[k].feedthrough && b->in[k].src_blk >= 0 &&
+                add_dep(&deps[i], &nd[i], &cap[i], b->in[k].src_blk) < 0)
+                rc = -1;
         if (b->net && b->n_probes && !(b->type->flags & BT_PROBE_STATIC)) {
             Net *net = b->net;
             for (int u = 1; u < net->nu; u++) {
@@ -43,27 +52,37 @@ static void build_graph(Model *m, Graph *gr)
                 for (int p = 0; p < b->n_probes && !dep; p++)
                     dep = net_probe_depends(net, b->probe0 + p, u);
                 const InPort *in = &net->in_blk[u]->in[net->in_port[u]];
-                if (dep && in->src_blk >= 0)
-                    add_dep(&deps[i], &nd[i], &cap[i], in->src_blk);
+                if (dep && in->src_blk >= 0 && add_dep(&deps[i], &nd[i], &cap[i], in->src_blk) < 0)
+                    rc = -1;
             }
         }
     }
-    gr->off = malloc((size_t)(n + 1) * sizeof *gr->off);
     int tot = 0;
-    for (int i = 0; i < n; i++) {
-        gr->off[i] = tot;
+    for (int i = 0; i < n && rc == 0; i++)
         tot += nd[i];
+    if (rc == 0) {
+        gr->off = malloc((size_t)(n + 1) * sizeof *gr->off);
+        gr->adj = malloc((size_t)(tot + 1) * sizeof *gr->adj);
+        rc = gr->off && gr->adj ? 0 : -1;
     }
-    gr->off[n] = tot;
-    gr->adj = malloc((size_t)(tot + 1) * sizeof *gr->adj);
-    for (int i = 0; i < n; i++) {
+    for (int i = 0, k = 0; i < n && rc == 0; i++) {
+        gr->off[i] = k;
         if (nd[i])
-            memcpy(gr->adj + gr->off[i], deps[i], (size_t)nd[i] * sizeof(int));
-        free(deps[i]);
+            memcpy(gr->adj + k, deps[i], (size_t)nd[i] * sizeof(int));
+        k += nd[i];
+        gr->off[n] = k;
     }
+    for (int i = 0; deps && i < n; i++)
+        free(deps[i]);
     free(deps);
     free(nd);
     free(cap);
+    if (rc) {
+        free(gr->off);
+        free(gr->adj);
+        gr->off = gr->adj = NULL;
+    }
+    return rc;
 }
 
 /* Depth-first order; a back edge is an algebraic loop: report the cycle. */
@@ -71,14 +90,22 @@ int sched_sort(Model *m, DiagList *d)
 {
     int n = m->n_blk;
     Graph gr;
-    build_graph(m, &gr);
+    int gc = build_graph(m, &gr);
     int *state = calloc((size_t)n + 1, sizeof *state);    /* 0 new, 1 open, 2 done */
     int *stack = malloc((size_t)(n + 1) * sizeof *stack);
     int *edge = malloc((size_t)(n + 1) * sizeof *edge);
-    free(m->sched);
-    m->sched = malloc((size_t)(n + 1) * sizeof *m->sched);
-    m->n_sched = 0;
+    int *sched = malloc((size_t)(n + 1) * sizeof *m->sched);
     int rc = 0;
+    if (gc || !state || !stack || !edge || !sched) {
+        diag_err(d, m->file, 0, 0, "out of memory while sorting the blocks");
+        free(sched);
+        rc = -1;
+        n = 0;                  /* skip the sort; the old order stays */
+    } else {
+        free(m->sched);
+        m->sched = sched;
+        m->n_sched = 0;
+    }
     for (int root = 0; root < n && rc == 0; root++) {
         if (state[root])
             continue;
