@@ -200,8 +200,167 @@ static int tok_push(TokParse *P)
     return 0;
 }
 
-/* One value at the scan position into t; 0, -1 if the text is not JSON, -2
- * when out of memory. */
+/*---- the position pass checks what jansson checks, so that an item parsed
+ * on its own later (tok_json) cannot fail but for want of memory ----*/
+
+/* The length of the UTF-8 sequence at s (n bytes left), or 0 when jansson
+ * would refuse it: overlong, a surrogate, beyond U+10FFFF, cut short. */
+static int utf8_len(const unsigned char *s, size_t n)
+{
+    unsigned c = s[0], v;
+    int len;
+    if (c < 0x80)
+        return 1;
+    if (c < 0xC2)
+        return 0;
+    if (c < 0xE0)
+        len = 2, v = c & 0x1F;
+    else if (c < 0xF0)
+        len = 3, v = c & 0x0F;
+    else if (c <= 0xF4)
+        len = 4, v = c & 0x07;
+    else
+        return 0;
+    if ((size_t)len > n)
+        return 0;
+    for (int i = 1; i < len; i++) {
+        if ((s[i] & 0xC0) != 0x80)
+            return 0;
+        v = v << 6 | (s[i] & 0x3F);
+    }
+    if ((len == 3 && v < 0x800) || (len == 4 && v < 0x10000) || v > 0x10FFFF ||
+        (v >= 0xD800 && v <= 0xDFFF))
+        return 0;
+    return len;
+}
+
+static int hex4_at(const Scan *sc, size_t at, unsigned *cp)
+{
+    if (at + 4 > sc->len)
+        return 0;
+    for (int k = 0; k < 4; k++)
+        if (!strchr("0123456789abcdefABCDEF", sc->s[at + k]) || !sc->s[at + k])
+            return 0;
+    *cp = hex4(sc->s + at);
+    return 1;
+}
+
+static void sc_skip(Scan *sc, size_t n)
+{
+    while (n-- && sc->pos < sc->len)
+        sc_adv(sc);
+}
+
+/* A string at the opening quote: no raw control characters, valid escapes
+ * (\u0000 and unpaired surrogates refused) and UTF-8.  0 or -1. */
+static int tok_string(Scan *sc)
+{
+    sc_adv(sc);
+    for (int ch; (ch = sc_peek(sc)) != '"';) {
+        if (ch < 0x20)                  /* also the end of the text */
+            return -1;
+        if (ch == '\\') {
+            unsigned cp, lo;
+            ch = sc->pos + 1 < sc->len ? (unsigned char)sc->s[sc->pos + 1] : 0;
+            if (ch != 'u') {
+                if (!ch || !strchr("\"\\/bfnrt", ch))
+                    return -1;
+                sc_skip(sc, 2);
+                continue;
+            }
+            if (!hex4_at(sc, sc->pos + 2, &cp) || cp == 0 || (cp >= 0xDC00 && cp <= 0xDFFF))
+                return -1;
+            sc_skip(sc, 6);
+            if (cp >= 0xD800 && cp <= 0xDBFF) {
+                if (sc_peek(sc) != '\\' || sc->pos + 1 >= sc->len || sc->s[sc->pos + 1] != 'u' ||
+                    !hex4_at(sc, sc->pos + 2, &lo) || lo < 0xDC00 || lo > 0xDFFF)
+                    return -1;
+                sc_skip(sc, 6);
+            }
+            continue;
+        }
+        int n = utf8_len((const unsigned char *)sc->s + sc->pos, sc->len - sc->pos);
+        if (!n)
+            return -1;
+        sc_skip(sc, (size_t)n);
+    }
+    sc_adv(sc);
+    return 0;
+}
+
+static int is_digit(int ch) { return ch >= '0' && ch <= '9'; }
+
+/* A number: JSON's grammar; an integer within 64 bits, a real that does not
+ * overflow (jansson's limits).  0 or -1. */
+static int tok_number(Scan *sc)
+{
+    const char *p0 = sc->s + sc->pos;
+    int real = 0;
+    if (sc_peek(sc) == '-')
+        sc_adv(sc);
+    if (sc_peek(sc) == '0') {
+        sc_adv(sc);
+        if (is_digit(sc_peek(sc)))
+            return -1;
+    } else if (is_digit(sc_peek(sc))) {
+        while (is_digit(sc_peek(sc)))
+            sc_adv(sc);
+    } else {
+        return -1;
+    }
+    if (sc_peek(sc) == '.') {
+        sc_adv(sc);
+        if (!is_digit(sc_peek(sc)))
+            return -1;
+        while (is_digit(sc_peek(sc)))
+            sc_adv(sc);
+        real = 1;
+    }
+    if (sc_peek(sc) == 'e' || sc_peek(sc) == 'E') {
+        sc_adv(sc);
+        if (sc_peek(sc) == '+' || sc_peek(sc) == '-')
+            sc_adv(sc);
+        if (!is_digit(sc_peek(sc)))
+            return -1;
+        while (is_digit(sc_peek(sc)))
+            sc_adv(sc);
+        real = 1;
+    }
+    errno = 0;
+    if (!real) {
+        (void)strtoll(p0, NULL, 10);
+        return errno == ERANGE ? -1 : 0;
+    }
+    double v = strtod(p0, NULL);
+    return errno == ERANGE && v != 0 ? -1 : 0;
+}
+
+/* The n keys (interned: equal keys are one pointer) of an object are
+ * distinct.  1, 0, or -2 when out of memory. */
+static int keys_distinct(const DgMember *m, int n)
+{
+    if (n <= 16) {
+        for (int i = 1; i < n; i++)
+            for (int j = 0; j < i; j++)
+                if (m[i].key == m[j].key)
+                    return 0;
+        return 1;
+    }
+    Names seen = { 0 };
+    int rc = 1;
+    for (int i = 0; i < n && rc == 1; i++) {
+        int before = seen.n;
+        if (names_add(&seen, m[i].key, i) < 0)
+            rc = -2;
+        else if (seen.n == before)
+            rc = 0;
+    }
+    names_free(&seen);
+    return rc;
+}
+
+/* One value at the scan position into t; 0, -1 if the text is not JSON (as
+ * jansson reads it), -2 when out of memory. */
 static int tok_value(TokParse *P, DgTok *t, int depth)
 {
     Scan *sc = &P->sc;
@@ -209,10 +368,10 @@ static int tok_value(TokParse *P, DgTok *t, int depth)
     t->start = (unsigned)sc->pos;
     t->loc = (DgLoc){ sc->line, sc->col };
     int ch = sc_peek(sc);
-    if (depth > 4096)
-        return -1;
     if (ch == '{' || ch == '[') {
         int obj = ch == '{', close = obj ? '}' : ']';
+        if (depth >= 2048)              /* jansson's JSON_PARSER_MAX_DEPTH */
+            return -1;
         size_t base = P->n_stk;
         t->kind = (char)ch;
         sc_adv(sc);
@@ -266,26 +425,26 @@ static int tok_value(TokParse *P, DgTok *t, int depth)
                 memcpy(t->mem, P->mstk + base, (size_t)t->n * sizeof *t->mem);
         }
         P->n_stk = base;
+        int distinct = obj ? keys_distinct(t->mem, t->n) : 1;
+        if (distinct <= 0)
+            return distinct ? -2 : -1;
     } else if (ch == '"') {
         t->kind = '"';
-        sc_adv(sc);
-        while ((ch = sc_peek(sc)) != '"') {
-            if (ch < 0)
-                return -1;
-            if (ch == '\\')
-                sc_adv(sc);
-            if (sc->pos < sc->len)
-                sc_adv(sc);
-        }
-        sc_adv(sc);
-    } else if (ch == '-' || (ch >= '0' && ch <= '9')) {
+        if (tok_string(sc) != 0)
+            return -1;
+    } else if (ch == '-' || is_digit(ch)) {
         t->kind = '0';
-        while ((ch = sc_peek(sc)) >= 0 && strchr("0123456789+-.eE", ch))
-            sc_adv(sc);
+        if (tok_number(sc) != 0)
+            return -1;
     } else if (ch >= 'a' && ch <= 'z') {
         t->kind = 'l';
-        while ((ch = sc_peek(sc)) >= 'a' && ch <= 'z')
+        const char *w = sc->s + sc->pos;
+        while (((ch = sc_peek(sc)) >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z'))
             sc_adv(sc);
+        size_t n = (size_t)(sc->s + sc->pos - w);
+        if (!((n == 4 && memcmp(w, "true", 4) == 0) || (n == 5 && memcmp(w, "false", 5) == 0) ||
+              (n == 4 && memcmp(w, "null", 4) == 0)))
+            return -1;
     } else {
         return -1;
     }
@@ -703,7 +862,7 @@ static void syntax_error(Rd *rd, const char *file, const char *text, size_t len,
  * The position pass has checked the structure; jansson checks each value.
  * When it finds an error, the whole file is parsed once more so that the
  * message is the one, at the place, jansson gives for the file. */
-static void syntax_fallback(Rd *rd, FileRd *f)
+static void syntax_fallback(Rd *rd, FileRd *f, int item)
 {
     if (f->syntax)
         return;
@@ -713,8 +872,12 @@ static void syntax_fallback(Rd *rd, FileRd *f)
         rd_nomem(rd, f->path);
     else if (!all)
         syntax_error(rd, f->path, f->text, f->len, &je);
-    else
-        rd_nomem(rd, f->path);      /* the file parses: the value failed for want of memory */
+    else if (item)
+        rd_nomem(rd, f->path);      /* the file parses: the item failed for want of memory */
+    else {
+        diag_err(rd->d, f->path, 0, 0, "internal error: the position pass does not accept this JSON");
+        rd->n_err++;
+    }
     json_decref(all);
     f->syntax = 1;
 }
@@ -731,7 +894,7 @@ static json_t *tok_json(const Ctx *c, const DgTok *t)
         return v;
     if (json_error_code(&je) == json_error_out_of_memory)
         return nomem(c);
-    syntax_fallback(c->rd, c->f);
+    syntax_fallback(c->rd, c->f, 1);
     return NULL;
 }
 
@@ -1198,9 +1361,10 @@ static Diagram *read_sub_file(const Ctx *c, const char *who, const char *rel, Dg
             free(path);
             return NULL;
         }
-    char id[64];
-    snprintf(id, sizeof id, "%llx:%llx", (unsigned long long)st.st_dev,
-             (unsigned long long)st.st_ino);
+    char id[64] = "";
+    if (have)
+        snprintf(id, sizeof id, "%llx:%llx", (unsigned long long)st.st_dev,
+                 (unsigned long long)st.st_ino);
     int known = have ? names_get(&c->rd->by_id, id, strlen(id)) : -1;
     if (known >= 0) {
         Diagram *g = c->rd->files[known].g;
@@ -1764,23 +1928,14 @@ static void read_diagram_body(const Ctx *c, json_t *obj, const DgTok *t)
     }
 }
 
-/* The position pass parsed one value: only blanks may follow, and the keys
- * of the top object are distinct (jansson would report either). */
+/* The position pass parsed one value: only blanks may follow, and it is an
+ * object or array (jansson would report either). */
 static int top_ok(const DgTok *t, const char *text, size_t len)
 {
     for (size_t k = t->end; k < len; k++)
         if (!strchr(" \t\r\n", text[k]))
             return 0;
-    if (t->kind != '{')
-        return t->kind == '[';
-    Names keys = { 0 };
-    int ok = 1;
-    for (int k = 0; k < t->n && ok; k++) {
-        int before = keys.n;
-        ok = names_add(&keys, t->mem[k].key, k) >= 0 && keys.n > before;
-    }
-    names_free(&keys);
-    return ok;
+    return t->kind == '{' || t->kind == '[';
 }
 
 /* The top object without the arrays of blocks, signals and nodes, which
@@ -1862,7 +2017,7 @@ static Diagram *read_file(Rd *rd, const char *path, char *text, size_t len,
         return NULL;
     }
     if (!t || !top_ok(t, text, len)) {
-        syntax_fallback(rd, &f);      /* jansson says what is wrong */
+        syntax_fallback(rd, &f, 0);   /* jansson says what is wrong */
         dgm_tok_free(t);
         free(text);
         return NULL;

@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include "dgm.h"
+#include "names.h"
 #include "registry.h"
 
 #define FIX "tests/fixtures/dgm/"
@@ -890,6 +891,135 @@ static void test_doc_example(void)
     free(doc);
 }
 
+/*---- errors inside the big arrays, which are parsed item by item ----*/
+
+/* Reading text must fail with exactly one error, containing frag. */
+#define ERR1(text, frag) do { Cap cap_; cap_begin(&cap_); \
+    Diagram *g_ = dgm_read_string((text), "t.json", &cap_.d); char *o_ = cap_end(&cap_); \
+    CHECK(g_ == NULL); CHECK(cap_.d.n_err == 1); CHECK_HAS(o_, (frag)); \
+    dgm_free(g_); free(o_); } while (0)
+
+static void test_item_syntax(void)
+{
+    /* each after a block with a semantic error: the syntax error alone is
+     * reported, where jansson finds it in the whole file */
+#define B0 "{ \"flange\": 1, \"blocks\": [ { \"type\": \"Nope\", \"name\": \"A\" },\n  "
+    ERR1(B0 "{ \"type\": \"Gain\", \"name\": \"G\", \"K\": 1, \"K\": 2 } ] }",
+         "t.json:2:42: error: duplicate key \"K\" in this object");
+    ERR1(B0 "{ \"type\": \"Gain\", \"name\": \"C:\\path\" } ] }", "t.json:2:29: error: invalid escape at \"C:\\p");
+    ERR1(B0 "{ \"type\": \"Gain\", \"name\": \"a\tb\" } ] }", "t.json:2:29: error: control character 0x9 at \"a");
+    ERR1(B0 "{ \"type\": \"Gain\", \"name\": \"G\", \"K\": 007 } ] }", "t.json:2:39: error: invalid number 0 (no leading zeros in JSON)");
+    ERR1(B0 "{ \"type\": \"Gain\", \"name\": \"G\", \"K\": 1e999 } ] }",
+         "t.json:2:39: error: number 1e999 is too large");
+    ERR1(B0 "{ \"type\": \"Gain\", \"name\": \"G\", \"K\": 99999999999999999999 } ] }",
+         "t.json:2:39: error: too big integer at 99999999999999999999");
+    ERR1(B0 "{ \"type\": \"Gain\", \"name\": \"G\", \"K\": True } ] }", "t.json:2:39: error: invalid token True");
+    ERR1(B0 "{ \"type\": \"Gain\", \"name\": \"\\u0000\" } ] }", "\\u0000 is not allowed");
+    ERR1(B0 "{ \"type\": \"Gain\", \"name\": \"\\udc00\" } ] }", "invalid Unicode '\\uDC00'");
+    ERR1(B0 "{ \"type\": \"Gain\", \"name\": \"\\ud800x\" } ] }", "invalid Unicode '\\uD800'");
+    ERR1(B0 "{ \"type\": \"Gain\", \"name\": \"\xe9t\xe9\" } ] }", "invalid UTF-8");
+    ERR1(B0 "{ \"type\": \"Gain\", \"name\": \"\xc0\xaf\" } ] }", "invalid UTF-8");
+    ERR1(B0 "{ \"type\": \"Gain\", \"name\": \"\xed\xa0\x80\" } ] }", "invalid UTF-8");
+#undef B0
+    /* nested deeper than jansson reads */
+    char *deep = malloc(2 * 2100 + 64);
+    int n = sprintf(deep, "{ \"flange\": 1, \"x\": ");
+    for (int k = 0; k < 2100; k++)
+        deep[n++] = '[';
+    for (int k = 0; k < 2100; k++)
+        deep[n++] = ']';
+    strcpy(deep + n, " }");
+    ERR1(deep, "maximum parsing depth reached");
+    free(deep);
+    /* what jansson accepts the pass accepts too: escapes, pairs, UTF-8, edge numbers */
+    Cap cap;
+    cap_begin(&cap);
+    Diagram *g = dgm_read_string("{ \"flange\": 1, \"blocks\": [ { \"type\": \"Gain\", \"name\": "
+                                 "\"\\u00e9\\ud83d\\ude00\\\"\\\\\\/\\b\\f\\n\\r\\t\xc3\xa9\xf0\x9f\x98\x80\", "
+                                 "\"K\": -0.0e-400 },\n { \"type\": \"Gain\", \"name\": \"H\", "
+                                 "\"K\": -9223372036854775808 } ] }", "t.json", &cap.d);
+    char *out = cap_end(&cap);
+    /* refused only as a name: \b is a control character */
+    CHECK_HAS(out, "t.json:1:60: error: blocks[0]: block name \"\xc3\xa9\xf0\x9f\x98\x80\\\"\\\\/\\b");
+    CHECK(cap.d.n_err == 1 && strstr(out, "(U+0008) at character 6") != NULL);
+    free(out);
+    dgm_free(g);
+}
+
+/*---- limits ----*/
+
+static void test_limits(void)
+{
+    /* inline subsystems nested 101 deep: the 101st is refused where it is */
+    char *t = malloc(101 * 80 + 200), *p = t;
+    p += sprintf(p, "{ \"flange\": 1, \"blocks\": [");
+    for (int k = 0; k < 101; k++)
+        p += sprintf(p, "\n{ \"type\": \"Subsystem\", \"name\": \"S\", \"blocks\": [");
+    p += sprintf(p, " { \"type\": \"Gain\", \"name\": \"G\" }");
+    for (int k = 0; k < 101; k++)
+        p += sprintf(p, " ] }");
+    p += sprintf(p, " ] }");
+    char want[600];
+    p = want + sprintf(want, "t.json:102:1: error: block 'S");
+    for (int k = 1; k < 101; k++)
+        p += sprintf(p, "/S");
+    sprintf(p, "' (blocks[0]): subsystems are nested more than 100 levels deep here");
+    ERR1(t, want);
+    free(t);
+    /* 100 levels are fine, and the count of blocks once expanded is known */
+    t = malloc(100 * 160 + 200);
+    p = t;
+    p += sprintf(p, "{ \"flange\": 1, \"blocks\": [");
+    for (int k = 0; k < 100; k++)
+        p += sprintf(p, "\n{ \"type\": \"Subsystem\", \"name\": \"S\", \"blocks\": [ { \"type\": \"Gain\", \"name\": \"G\" },");
+    p += sprintf(p, " { \"type\": \"Gain\", \"name\": \"H\" }");
+    for (int k = 0; k < 100; k++)
+        p += sprintf(p, " ] }");
+    p += sprintf(p, " ] }");
+    Cap cap;
+    cap_begin(&cap);
+    Diagram *g = dgm_read_string(t, "t.json", &cap.d);
+    char *out = cap_end(&cap);
+    CHECK_STR(out, "");
+    free(out);
+    CHECK(g && g->n_flat == 101);
+    dgm_free(g);
+    free(t);
+}
+
+/*---- names ----*/
+
+static void test_names(void)
+{
+    Names t = { 0 };
+    char keys[3000][8];
+    for (int k = 0; k < 3000; k++) {
+        snprintf(keys[k], sizeof keys[k], "b%d", k);
+        CHECK(names_add(&t, keys[k], k) == k);
+    }
+    CHECK(t.n == 3000 && t.cap >= 6000);
+    CHECK(names_add(&t, "b17", 99) == 17);          /* already there: the old value */
+    CHECK(names_get(&t, "b2999", 5) == 2999);
+    CHECK(names_get(&t, "b12.port", 3) == 12);      /* a prefix of a longer text */
+    CHECK(names_get(&t, "b3000", 5) == -1 && names_get(&t, "b", 1) == -1);
+    CHECK(names_key(&t, "b5", 2) == keys[5]);
+    names_free(&t);
+    CHECK(names_get(&t, "b1", 2) == -1);
+    char buf[256];
+    dgm_safe_name("../../../x", buf, sizeof buf);
+    CHECK_STR(buf, "_._.._.._x");
+    dgm_safe_name("..", buf, sizeof buf);
+    CHECK_STR(buf, "_.");
+    dgm_safe_name("a\\b\x1b[2J\xc2\x9b", buf, sizeof buf);
+    CHECK_STR(buf, "a_b_[2J_");
+    dgm_safe_name("motor \xc3\xa9t\xc3\xa9", buf, sizeof buf);
+    CHECK_STR(buf, "motor \xc3\xa9t\xc3\xa9");
+    dgm_safe_name("ab\xc3\xa9", buf, 4);                /* cut inside a character: dropped */
+    CHECK_STR(buf, "ab");
+    dgm_safe_name("", buf, sizeof buf);
+    CHECK_STR(buf, "_");
+}
+
 int main(void)
 {
     test_library();
@@ -902,5 +1032,8 @@ int main(void)
     test_subsystems();
     test_set();
     test_doc_example();
+    test_item_syntax();
+    test_limits();
+    test_names();
     return MT_DONE();
 }
