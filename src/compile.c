@@ -185,6 +185,21 @@ static int text_to_val(Cx *cx, const ExScope *s, const char *text, const char *w
     return -1;
 }
 
+/* A parameter's default: most are plain numbers, read without the
+ * expression engine (a large model has hundreds of thousands of them). */
+static int default_val(Cx *cx, const ExScope *s, const char *text, const char *what, ExVal *out)
+{
+    char *end;
+    double x = strtod(text, &end);
+    if (end == text || *end || x != x)
+        return text_to_val(cx, s, text, "default", what, out);
+    if (!(out->v = malloc(sizeof(double))))
+        return nomem(cx);
+    out->rows = out->cols = 1;
+    out->v[0] = x;
+    return 0;
+}
+
 /*---- workspace ----*/
 
 static int run_script(Cx *cx, ExScope *s, const Diagram *g)
@@ -502,7 +517,7 @@ static int eval_param(Cx *cx, BlockCtx *b, int k)
     case PK_BOOL: {
         int e = ov ? text_to_val(cx, s, ov, "--set", what, &pv->v)
               : dp ? json_to_val(cx, s, dp->value, b->file, dp->loc, what, &pv->v)
-                   : text_to_val(cx, s, ps->deflt, "default", what, &pv->v);
+                   : default_val(cx, s, ps->deflt, what, &pv->v);
         if (e != 0)
             return -1;
         if (ps->kind == PK_BOOL && (pv->v.rows * pv->v.cols != 1 || !isfinite(pv->v.v[0]))) {

@@ -39,6 +39,15 @@ printf '%-58s %22s %10s\n' "100-block signal model, 1 s, whole process (--no-png
 printf '%-58s %22s %10s\n' "mechanical_domain_2, 5 s, whole process (--no-png)" \
     "$(median $F run models/mechanical_domain_2.json -o build/bench/m2 --no-png -q)" "<= 5"
 $F run models/mechanical_domain_2.json -o build/bench/m2 --no-png | tail -n 1
+# reading and compiling large generated models (tests/gen_model.sh): one run each
+big() { build/bench_run 1 $F check "$1" | awk '{ printf "%.0f (cpu %.0f, %.0f MB)", $1, $4, $5 / 1024 }'; }
+sh tests/gen_model.sh 100000 > build/bench/gen1e5.json
+sh tests/gen_model.sh 1000000 signal > build/bench/gen1e6s.json
+sh tests/gen_model.sh 1000000 > build/bench/gen1e6.json
+printf '%-58s %22s %10s\n' "flange check, 1e5 blocks (1e4 networks)" "$(big build/bench/gen1e5.json)" "< 2000"
+printf '%-58s %22s %10s\n' "flange check, 1e6 blocks (signal blocks only)" "$(big build/bench/gen1e6s.json)" "< 30000"
+printf '%-58s %22s %10s\n' "flange check, 1e6 blocks (1e5 networks)" "$(big build/bench/gen1e6.json)" "< 30000"
+rm -f build/bench/gen1e5.json build/bench/gen1e6s.json build/bench/gen1e6.json
 if [ -x build/bench_render ]; then
     build/bench_render
 fi

@@ -993,10 +993,12 @@ static void test_names(void)
 {
     Names t = { 0 };
     char keys[3000][8];
+    int all = 1;
     for (int k = 0; k < 3000; k++) {
         snprintf(keys[k], sizeof keys[k], "b%d", k);
-        CHECK(names_add(&t, keys[k], k) == k);
+        all &= names_add(&t, keys[k], k) == k;
     }
+    CHECK(all);
     CHECK(t.n == 3000 && t.cap >= 6000);
     CHECK(names_add(&t, "b17", 99) == 17);          /* already there: the old value */
     CHECK(names_get(&t, "b2999", 5) == 2999);
