@@ -12,7 +12,8 @@
  * a child process and only counted: that code is not yet written for them.
  * `test_alloc_fail --sim` also fails every allocation of a short run of each
  * model the same way, and `-v` lists every failure that crashed, aborted,
- * leaked or said nothing, with the allocating frames (for addr2line).
+ * leaked or said nothing, with the allocating frames (tests/alloc_fail_sites.sh
+ * names them with addr2line and counts them per site).
  * Run from the repository root.
  * SPDX-License-Identifier: MIT */
 #include "minitest.h"
