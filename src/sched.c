@@ -157,9 +157,64 @@ int model_resort(Model *m) { return sched_sort(m, m->diag); }
 /*---- rates ----*/
 
 /* An output's rate is known when its block has a .rate callback and every
- * input it reads has a known rate; a fixed point over the graph. */
+ * input it reads has a known rate.  Propagated from the sources along the
+ * signals, so that it is linear in blocks and signals whatever their order
+ * in the file; -1 when out of memory. */
+static int mark_rates(Model *m)
+{
+    int n = m->n_blk, ne = 0;
+    for (int i = 0; i < n; i++)
+        for (int k = 0; k < m->blk[i].n_in; k++)
+            ne += m->blk[i].in[k].src_blk >= 0;
+    int *off = calloc((size_t)n + 2, sizeof *off), *dst = malloc(((size_t)ne + 1) * sizeof *dst);
+    int *port = malloc(((size_t)ne + 1) * sizeof *port), *need = malloc(((size_t)n + 1) * sizeof *need);
+    int *queue = malloc(((size_t)n + 1) * sizeof *queue);
+    int rc = off && dst && port && need && queue ? 0 : -1;
+    for (int i = 0; i < n && rc == 0; i++)      /* the signals grouped by their source */
+        for (int k = 0; k < m->blk[i].n_in; k++)
+            if (m->blk[i].in[k].src_blk >= 0)
+                off[m->blk[i].in[k].src_blk + 2]++;
+    for (int i = 0; i < n && rc == 0; i++)
+        off[i + 2] += off[i + 1];
+    int len = 0;
+    for (int i = 0; i < n && rc == 0; i++) {
+        BlockCtx *b = &m->blk[i];
+        int cand = b->type->rate && !(b->type->flags & BT_PHYSICAL);
+        need[i] = cand ? 0 : -1;
+        for (int k = 0; k < b->n_in; k++) {
+            const InPort *in = &b->in[k];
+            if (in->src_blk >= 0) {
+                int e = off[in->src_blk + 1]++;
+                dst[e] = i;
+                port[e] = in->src_port;
+            }
+            if (cand && (in->src_blk < 0 || !m->blk[in->src_blk].out[in->src_port].rate_ok))
+                need[i] = in->src_blk < 0 || need[i] < 0 ? -1 : need[i] + 1;
+        }
+        if (need[i] == 0)
+            queue[len++] = i;
+    }
+    for (int h = 0; h < len && rc == 0; h++) {
+        BlockCtx *b = &m->blk[queue[h]];
+        for (int e = off[queue[h]]; e < off[queue[h] + 1]; e++)
+            if (!b->out[port[e]].rate_ok && need[dst[e]] > 0 && --need[dst[e]] == 0)
+                queue[len++] = dst[e];
+        for (int k = 0; k < b->n_out; k++)
+            b->out[k].rate_ok = 1;
+    }
+    free(off);
+    free(dst);
+    free(port);
+    free(need);
+    free(queue);
+    return rc;
+}
+
 void sched_mark_rates(Model *m)
 {
+    if (mark_rates(m) == 0)
+        return;
+    /* out of memory: the same fixed point, by passes over all blocks */
     for (int changed = 1; changed;) {
         changed = 0;
         for (int i = 0; i < m->n_blk; i++) {
@@ -177,4 +232,3 @@ void sched_mark_rates(Model *m)
         }
     }
 }
-
