@@ -189,6 +189,10 @@ static int text_to_val(Cx *cx, const ExScope *s, const char *text, const char *w
  * expression engine (a large model has hundreds of thousands of them). */
 static int default_val(Cx *cx, const ExScope *s, const char *text, const char *what, ExVal *out)
 {
+    if (strcmp(text, "[]") == 0) {
+        memset(out, 0, sizeof *out);
+        return 0;
+    }
     char *end;
     double x = strtod(text, &end);
     if (end == text || *end || x != x)
