@@ -13,7 +13,7 @@ B        = build
 DEB_PKGS = gcc make pkg-config libjansson-dev libsundials-dev liblapacke-dev liblapack-dev libblas-dev libgfortran-12-dev \
            libosmesa6-dev libpng-dev libfreetype-dev libfftw3-dev fonts-dejavu-core
 
-ENGINE_O = $(B)/src/diag.o $(B)/src/expr.o $(B)/src/expr_fn.o $(B)/src/expr_prog.o $(B)/src/dgm_read.o \
+ENGINE_O = $(B)/src/diag.o $(B)/src/names.o $(B)/src/expr.o $(B)/src/expr_fn.o $(B)/src/expr_prog.o $(B)/src/dgm_read.o \
            $(B)/src/dgm_edit.o $(B)/src/compile.o $(B)/src/sched.o $(B)/src/blkctx.o \
            $(B)/src/netla.o $(B)/src/netla_util.o $(B)/src/net.o $(B)/src/net_topo.o \
            $(B)/src/sim.o $(B)/src/integ.o $(B)/src/stiff.o $(B)/src/trace.o $(B)/src/holds.o \
@@ -85,6 +85,14 @@ $(B)/tests/test_sweep: tests/unit/test_sweep.c $(ENGINE_O) $(BLOCKS_O) $(RENDER_
 $(B)/tests/test_render: tests/unit/test_render.c $(ENGINE_O) $(BLOCKS_O) $(RENDER_O) tests/unit/minitest.h
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(RENDER_CFLAGS) -Itests/unit -o $@ $< $(ENGINE_O) $(BLOCKS_O) $(RENDER_O) $(ENGINE_LIBS) $(RENDER_LIBS)
+# The failure-injection test wraps the allocator and the engine's phases at
+# link time (tests/unit/test_alloc_fail.c).
+FAILINJ_WRAP = malloc calloc realloc free strdup strndup posix_memalign open_memstream \
+               net_compile net_start sim_run strbuffer_append_byte
+$(B)/tests/test_alloc_fail: tests/unit/test_alloc_fail.c $(ENGINE_O) $(BLOCKS_O) tests/unit/minitest.h
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -Itests/unit -no-pie -o $@ $< $(ENGINE_O) $(BLOCKS_O) $(ENGINE_LIBS) \
+	    $(foreach w,$(FAILINJ_WRAP),-Wl,--wrap=$(w))
 $(B)/tests/%: tests/unit/%.c $(ENGINE_O) $(BLOCKS_O) tests/unit/minitest.h
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -Itests/unit -o $@ $< $(ENGINE_O) $(BLOCKS_O) $(ENGINE_LIBS)

@@ -155,7 +155,7 @@ typedef struct {
     .hi = NAN, .unit = "s", .help = "sample time: 0 for continuous, or a period or [period offset] " \
     "(forward Euler: x <- x + Ts Ki e at the hits)" }
 #define LIMIT_SPEC(nm, def, hl) { .name = nm, .kind = PK_EXPR, .deflt = def, .shape = PS_SCALAR, \
-    .lo = NAN, .hi = NAN, .unit = "", .help = hl }
+    .lo = -INFINITY, .hi = INFINITY, .unit = "", .help = hl }
 #define X0_SPEC { .name = "x0", .kind = PK_EXPR, .deflt = "0", .shape = PS_VECTOR, .lo = NAN, \
     .hi = NAN, .unit = "", .help = "initial integrator state (scalar or per element)" }
 

@@ -122,9 +122,9 @@ fi
 # --- failed cases are recorded and do not stop the others
 expect 1 "a failing case" -- $F sweep $M2 --vary "Vehicle.m=[1200 0 1500]" --measure "Scope:Force [N]:final" -o "$T/fail" --no-png
 has "a failing case" "3 cases, 2 ok, 1 failed"
-has "a failing case" "case 2 (Vehicle.m=0) failed: models/mechanical_domain_2.json:14:47: error: block 'Vehicle' (blocks[8]): parameter 'm'"
+has "a failing case" "case 2 (Vehicle.m=0) failed: models/mechanical_domain_2.json:14:5: error: block 'Vehicle' (blocks[8]): parameter 'm'"
 row=$(sed -n 3p "$T/fail/sweep.csv")
-case "$row" in "2,0,,models/mechanical_domain_2.json:14:47: error: block 'Vehicle'"*) ok ;; *) bad "failed row: $row" ;; esac
+case "$row" in "2,0,,models/mechanical_domain_2.json:14:5: error: block 'Vehicle'"*) ok ;; *) bad "failed row: $row" ;; esac
 [ "$(sed -n 2p "$T/fail/sweep.csv" | cut -d, -f4)" = ok ] && [ "$(sed -n 4p "$T/fail/sweep.csv" | cut -d, -f4)" = ok ] && ok || bad "the other cases ran"
 expect 1 "chattering in a case" -- $F sweep models/examples/err_chattering.json --vary "Level.value=[2 0.5]" -o "$T/chat" --no-png
 has "chattering in a case" "1 ok, 1 failed"

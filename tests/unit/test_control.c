@@ -607,11 +607,14 @@ static void test_errors(void)
         "    { \"type\": \"PID\", \"name\": \"B\" }\n"
         "  ],\n  \"signals\": [ { \"from\": \"A\", \"to\": \"B.reset\" } ] }\n";
     CHECK_HAS(lt_fails(j), "block 'B' (PID) has no input 'reset'");
-    /* a NaN modulation index stops the run, naming the block and the time */
+    /* a NaN modulation index (here the square root of -1, computed at run
+     * time: a NaN parameter is refused before) stops the run, naming the
+     * block and the time */
     j = EHEAD
-        "    { \"type\": \"Constant\", \"name\": \"A\", \"value\": \"[0, NaN]\" },\n"
-        "    { \"type\": \"SymmetricalPWM\", \"name\": \"B\", \"fc\": 100 }\n"
-        "  ],\n  \"signals\": [ { \"from\": \"A\", \"to\": \"B\" } ] }\n";
+        "    { \"type\": \"Constant\", \"name\": \"A\", \"value\": \"[0, -1]\" },\n"
+        "    { \"type\": \"SymmetricalPWM\", \"name\": \"B\", \"fc\": 100 },\n"
+        "    { \"type\": \"MathFunction\", \"name\": \"S\", \"function\": \"sqrt\" }\n"
+        "  ],\n  \"signals\": [ { \"from\": \"A\", \"to\": \"S\" }, { \"from\": \"S\", \"to\": \"B\" } ] }\n";
     msg = lt_fails(j);
     CHECK_HAS(msg, "block 'B' (blocks[1]): the modulation index m(2) is NaN");
     CHECK_HAS(msg, lt_line_of(j, "\"SymmetricalPWM\""));

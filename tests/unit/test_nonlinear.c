@@ -441,7 +441,7 @@ static void test_errors(void)
         { ONE_INPUT(SRC1, "{ \"type\": \"Lookup1D\", \"name\": \"B\",\n      \"x\": [0], \"y\": [1] }"),
           "\"x\"", "parameter 'x': has 1 element; a table needs at least 2 breakpoints" },
         { ONE_INPUT(SRC1, "{ \"type\": \"Lookup1D\", \"name\": \"B\",\n      \"x\": \"[0 inf]\", \"y\": [1, 2] }"),
-          "\"x\"", "parameter 'x': element 2 is inf; it must be finite" },
+          "\"x\"", "parameter 'x': element 2 is not finite (got inf)" },
         { ONE_INPUT(SRC1, "{ \"type\": \"Lookup1D\", \"name\": \"B\", \"x\": [0, 1], \"y\": [1, 2],\n      \"extrapolation\": \"hold\" }"),
           "\"extrapolation\"", "parameter 'extrapolation': 'hold' is not one of linear|clip" },
         { EHEAD SRC1 ",\n    { \"type\": \"Lookup2D\", \"name\": \"B\", \"x\": [0, 1], \"y\": [0, 1, 2],\n"
@@ -481,7 +481,7 @@ static void test_errors(void)
           "\"LogicalOperator\"", "block 'B' (blocks[2]): input 2 has width 3 but input 1 has width 2" },
         { ONE_INPUT(SRC1, "{ \"type\": \"Lookup2D\", \"name\": \"B\", \"x\": [0, 1], \"y\": [0, 1],\n"
                     "      \"table\": \"[1 2; 3 NaN]\" }"),
-          "\"table\"", "parameter 'table': element 4 is nan; it must be finite" },
+          "\"table\"", "parameter 'table': element 4 is not finite (got NaN)" },
         { ONE_INPUT(SRC1, "{ \"type\": \"Fcn\", \"name\": \"B\" }"),
           "\"Fcn\"", "parameter 'expr' is required" },
         /* errors inside an expression point at the character, in the file */

@@ -270,7 +270,7 @@ static void test_errors(void)
     CHECK_HAS(lt_fails(j), "parameter 'delay': must be >= 0 (got -1)");
     j = EHEAD "    { \"type\": \"TransportDelay\", \"name\": \"D\",\n      \"delay\": \"inf\" }\n  ] }\n";
     msg = lt_fails(j);
-    CHECK_HAS(msg, "block 'D' (blocks[0]): parameter 'delay': must be finite (got inf)");
+    CHECK_HAS(msg, "block 'D' (blocks[0]): parameter 'delay': must be a finite number (got inf)");
     CHECK_HAS(msg, lt_line_of(j, "\"delay\""));
     j = EHEAD
         "    { \"type\": \"Constant\", \"name\": \"A\", \"value\": [1, 2] },\n"
