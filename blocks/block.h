@@ -173,6 +173,13 @@ const double *blk_in_rate(const BlockCtx *c, int k);      /* NULL if not availab
 double       *blk_out(BlockCtx *c, int k);
 double       *blk_out_rate(BlockCtx *c, int k);           /* written by .rate */
 
+/*---- accessors: drive values (NB_SELF) ----*/
+
+void    blk_set_ndrive(BlockCtx *c, int n);   /* in setup                        */
+double *blk_drive(BlockCtx *c);               /* n values, set in output         */
+double *blk_drive_rate(BlockCtx *c);          /* their rates, set by .rate if it knows them */
+void    blk_set_drive_rates(BlockCtx *c, int known);   /* in setup: the rate callback sets them */
+
 /*---- accessors: states, modes, time ----*/
 
 void    blk_set_nx(BlockCtx *c, int n);      /* continuous states     */
@@ -207,6 +214,11 @@ double  blk_reltol(const BlockCtx *c);
 #define NB_REF       (-1)
 #define NB_PORT(k)   (k)
 #define NB_INNER(k)  (1000 + (k))
+/* As the `in` of a source or constraint: the block's own drive value k
+ * (blk_drive), which it computes in its output callback from its states —
+ * how a machine with its own equations (a PMSM's currents, its torque) acts
+ * on the network it sits in. */
+#define NB_SELF(k)   (-100 - (k))
 
 /* Signs: a branch's through variable leaves terminal a and enters b; stamp
  * two-flange elements with a = unmarked, b = marked and the through variable

@@ -235,6 +235,26 @@ const double *blk_in_rate(const BlockCtx *c, int k)
 double *blk_out(BlockCtx *c, int k) { return c->out[k].y; }
 double *blk_out_rate(BlockCtx *c, int k) { return c->out[k].ydot; }
 
+/*---- drive values ----*/
+
+void blk_set_ndrive(BlockCtx *c, int n)
+{
+    free(c->drive);
+    free(c->drive_rate);
+    c->ndrive = 0;
+    c->drive = calloc((size_t)(n > 0 ? n : 1), sizeof *c->drive);
+    c->drive_rate = calloc((size_t)(n > 0 ? n : 1), sizeof *c->drive_rate);
+    if (!c->drive || !c->drive_rate) {
+        blk_error(c, "out of memory");
+        return;
+    }
+    c->ndrive = n;
+}
+
+double *blk_drive(BlockCtx *c) { return c->drive; }
+double *blk_drive_rate(BlockCtx *c) { return c->drive_rate; }
+void blk_set_drive_rates(BlockCtx *c, int known) { c->drive_rate_ok = known != 0; }
+
 /*---- states, modes, time ----*/
 
 void blk_set_nx(BlockCtx *c, int n) { c->nx = n; }

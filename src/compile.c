@@ -1673,6 +1673,8 @@ void model_free(Model *m)
             b->priv_fini(b->priv);
         free(b->priv);
         free(b->d);
+        free(b->drive);
+        free(b->drive_rate);
         free(b->mode);
         free(b->node);
         free(b->phys_off);

@@ -71,6 +71,9 @@ struct BlockCtx {
                                     block, 2 left floating (BT_MAY_FLOAT)    */
     Net    *net;
     int     probe0, n_probes;    /* this block's probes in net->probe[]      */
+    int     ndrive;              /* its own drive values (NB_SELF)           */
+    double *drive, *drive_rate;
+    int     drive_rate_ok;
     int     order;               /* position in the schedule                 */
     void   *priv;                /* blk_priv_alloc, freed with the model     */
     void  (*priv_fini)(void *);

@@ -132,19 +132,26 @@ static int term_node(NetBuild *nb, int t)
     return -2;
 }
 
-/* Network input index of signal input `in` of the stamping block; 0 for none. */
+/* Network input index of signal input `in` of the stamping block, or of its
+ * own drive value NB_SELF(k) (stored as in_port -1 - k); 0 for none. */
 static int net_input(NetBuild *nb, int in)
 {
-    if (in < 0 || nb->failed)
+    if (nb->failed || (in < 0 && in > NB_SELF(0)))
         return 0;
     Net *n = nb->n;
-    if (in >= nb->b->n_in)
+    if (in <= NB_SELF(0)) {
+        int k = NB_SELF(0) - in;
+        if (k >= nb->b->ndrive)
+            return nb_fail(nb, "its stamp uses drive value %d, but it declared %d", k, nb->b->ndrive), 0;
+        in = -1 - k;
+    } else if (in >= nb->b->n_in)
         return nb_fail(nb, "its stamp uses signal input %d, which it does not have", in), 0;
     for (int k = 1; k < n->nu; k++)
         if (n->in_blk[k] == nb->b && n->in_port[k] == in)
             return k;
     if (!nb->learning)
-        return nb_fail(nb, "its stamp uses input '%s' only in some of its modes", nb->b->in[in].name), 0;
+        return nb_fail(nb, "its stamp uses input '%s' only in some of its modes",
+                       in >= 0 ? nb->b->in[in].name : "(its own drive value)"), 0;
     int k = n->nu++;
     n->in_blk = realloc(n->in_blk, (size_t)n->nu * sizeof *n->in_blk);
     n->in_port = realloc(n->in_port, (size_t)n->nu * sizeof *n->in_port);
@@ -334,8 +341,26 @@ int net_stamp_all(Net *n, int learning)
 
 const OutPort *net_driver(const Net *n, int k)
 {
+    if (n->in_port[k] < 0)
+        return NULL;
     const InPort *p = &n->in_blk[k]->in[n->in_port[k]];
     return p->src_blk < 0 ? NULL : &n->in_blk[k]->m->blk[p->src_blk].out[p->src_port];
+}
+
+int net_input_block(const Net *n, int k)
+{
+    const BlockCtx *b = n->in_blk[k];
+    if (n->in_port[k] < 0)
+        return (int)(b - b->m->blk);
+    return b->in[n->in_port[k]].src_blk;
+}
+
+int net_input_rate_ok(const Net *n, int k)
+{
+    if (n->in_port[k] < 0)
+        return n->in_blk[k]->drive_rate_ok;
+    const OutPort *o = net_driver(n, k);
+    return o && o->rate_ok;
 }
 
 /* u (and u', 0 where unknown) as the driving outputs hold them now. */
@@ -345,6 +370,14 @@ void net_read_inputs(const Net *n, double *u, double *ud)
     if (ud)
         ud[0] = 0;
     for (int k = 1; k < n->nu; k++) {
+        if (n->in_port[k] < 0) {      /* the element's own drive value */
+            const BlockCtx *b = n->in_blk[k];
+            int j = -1 - n->in_port[k];
+            u[k] = b->drive[j];
+            if (ud)
+                ud[k] = b->drive_rate_ok ? b->drive_rate[j] : 0;
+            continue;
+        }
         const OutPort *o = net_driver(n, k);
         u[k] = o ? o->y[0] : 0;
         if (ud)

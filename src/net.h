@@ -41,6 +41,11 @@ int  net_start(Model *m, DiagList *d);
  * couplings or sources moved. */
 void net_warn_start(Model *m);
 
+/* The block whose output drives network input k (for a block's own drive
+ * value, that block), -1 if none; and whether its rate is known. */
+int  net_input_block(const Net *n, int k);
+int  net_input_rate_ok(const Net *n, int k);
+
 /* Does probe p of network n depend directly on network input k (in the
  * current topology)?  Used to sort blocks. */
 int  net_probe_depends(const Net *n, int p, int k);

@@ -518,8 +518,7 @@ static int stamp_sys(Net *n, Stamp *st)
     st->rate_ok = net_xcalloc((size_t)nu, sizeof *st->rate_ok);
     st->rate_ok[0] = 1;
     for (int k = 1; k < nu; k++) {
-        const OutPort *o = net_driver(n, k);
-        st->rate_ok[k] = o && o->rate_ok;
+        st->rate_ok[k] = net_input_rate_ok(n, k);
         in_name[k] = n->in_blk[k]->path;
         in_dom[k] = netla_dom(net_elem_dom(n->in_blk[k]));
     }

@@ -51,8 +51,8 @@ static int build_graph(Model *m, Graph *gr)
                 int dep = 0;
                 for (int p = 0; p < b->n_probes && !dep; p++)
                     dep = net_probe_depends(net, b->probe0 + p, u);
-                const InPort *in = &net->in_blk[u]->in[net->in_port[u]];
-                if (dep && in->src_blk >= 0 && add_dep(&deps[i], &nd[i], &cap[i], in->src_blk) < 0)
+                int src = net_input_block(net, u);
+                if (dep && src >= 0 && src != i && add_dep(&deps[i], &nd[i], &cap[i], src) < 0)
                     rc = -1;
             }
         }

@@ -305,10 +305,10 @@ static unsigned char *scope_cone(Model *m)
             }
         }
         for (int u = 1; b->net && u < b->net->nu; u++) {
-            const InPort *ip = &b->net->in_blk[u]->in[b->net->in_port[u]];
-            if (ip->src_blk >= 0 && !in[ip->src_blk]) {
-                in[ip->src_blk] = 1;
-                stack[sp++] = ip->src_blk;
+            int src = net_input_block(b->net, u);
+            if (src >= 0 && !in[src]) {
+                in[src] = 1;
+                stack[sp++] = src;
             }
         }
     }
