@@ -23,7 +23,7 @@ BLOCKS_O = $(B)/blocks/registry.o $(B)/blocks/signal.o $(B)/blocks/discrete.o \
            $(B)/blocks/sources.o $(B)/blocks/fromfile.o $(B)/blocks/rotational.o $(B)/blocks/translational.o \
            $(B)/blocks/electrical.o $(B)/blocks/sensors.o \
            $(B)/blocks/control.o $(B)/blocks/nonlinear.o $(B)/blocks/routing.o \
-           $(B)/blocks/power.o $(B)/blocks/machines.o
+           $(B)/blocks/power.o $(B)/blocks/machines.o $(B)/blocks/pmsm.o
 RENDER_O = $(B)/render/glctx_osmesa.o $(B)/render/plot_gl.o $(B)/render/text.o \
            $(B)/render/png.o $(B)/render/heat.o
 CLI_O    = $(B)/src/main.o

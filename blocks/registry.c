@@ -70,7 +70,7 @@ const BlockType *const system_blocks[] = {
 static const BlockType *const *const families[] = {
     system_blocks, sources_blocks, fromfile_blocks, signal_blocks, discrete_blocks,
     rotational_blocks, translational_blocks, sensors_blocks, electrical_blocks,
-    control_blocks, nonlinear_blocks, routing_blocks, power_blocks, machines_blocks,
+    control_blocks, nonlinear_blocks, routing_blocks, power_blocks, machines_blocks, pmsm_blocks,
 };
 
 int reg_list(const BlockType **out, int max)

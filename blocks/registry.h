@@ -28,6 +28,7 @@ extern const BlockType *const nonlinear_blocks[];     /* blocks/nonlinear.c */
 extern const BlockType *const routing_blocks[];       /* blocks/routing.c   */
 extern const BlockType *const power_blocks[];         /* blocks/power.c     */
 extern const BlockType *const machines_blocks[];      /* blocks/machines.c  */
+extern const BlockType *const pmsm_blocks[];          /* blocks/pmsm.c      */
 extern const BlockType *const system_blocks[];        /* registry.c: Subsystem, Inport, Outport, Port */
 
 #endif
