@@ -25,7 +25,6 @@
 #include <dirent.h>
 #include <errno.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -33,19 +32,7 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "output.h"
-
-static void seterr(char *err, size_t n, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-static void seterr(char *err, size_t n, const char *fmt, ...)
-{
-    if (!err || !n)
-        return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, n, fmt, ap);
-    va_end(ap);
-}
+#include "report.h"
 
 /*---- Names ----*/
 
@@ -53,12 +40,12 @@ int holds_check_label(const char *label, char *err, size_t errlen)
 {
     size_t n = strlen(label);
     if (n == 0 || n > 80) {
-        seterr(err, errlen, "a hold label has 1 to 80 characters, got %zu", n);
+        rep_seterr(err, errlen, "a hold label has 1 to 80 characters, got %zu", n);
         return -1;
     }
     for (const unsigned char *p = (const unsigned char *)label; *p; p++)
         if (*p < 0x20 || *p == 0x7f || *p == '/') {
-            seterr(err, errlen, "a hold label may not contain '/' or control characters: '%s'",
+            rep_seterr(err, errlen, "a hold label may not contain '/' or control characters: '%s'",
                    label);
             return -1;
         }
@@ -138,7 +125,7 @@ int holds_save(const char *dir, const char *label, const ScopeRec *s, int n,
     FILE *f = path ? open_memstream(&buf, &len) : NULL;
     if (!f) {
         free(path);
-        seterr(err, errlen, "%s: out of memory", dir);
+        rep_seterr(err, errlen, "%s: out of memory", dir);
         return -1;
     }
     char when[32];
@@ -176,7 +163,7 @@ int holds_save(const char *dir, const char *label, const ScopeRec *s, int n,
     bad |= fclose(f) != 0;
     int rc = -1;
     if (bad || !buf)
-        seterr(err, errlen, "%s: out of memory", path);
+        rep_seterr(err, errlen, "%s: out of memory", path);
     else
         rc = write_atomic(path, buf, len, err, errlen);
     free(buf);
@@ -202,41 +189,6 @@ void holds_free(HeldSet *sets, int n)
     for (int k = 0; k < n; k++)
         held_free1(&sets[k]);
     free(sets);
-}
-
-static char *slurp(const char *path, size_t *len)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    char *buf = NULL;
-    size_t cap = 0, n = 0;
-    for (;;) {
-        if (n + 65536 + 1 > cap) {
-            size_t nc = cap ? 2 * cap : 1 << 16;
-            char *b2 = realloc(buf, nc);
-            if (!b2) {
-                free(buf);
-                fclose(f);
-                return NULL;
-            }
-            buf = b2;
-            cap = nc;
-        }
-        size_t got = fread(buf + n, 1, cap - n - 1, f);
-        n += got;
-        if (got == 0)
-            break;
-    }
-    int bad = ferror(f);
-    fclose(f);
-    if (bad) {
-        free(buf);
-        return NULL;
-    }
-    buf[n] = 0;
-    *len = n;
-    return buf;
 }
 
 static int key_is(const char *p, const char *e, const char *key, const char **val)
@@ -276,18 +228,18 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
         } else if (key_is(p, le, "scopes", &v)) {
             declared = atoi(v);
             if (h->scope || declared < 0 || declared > 100000) {
-                seterr(err, errlen, "%s:%d: bad scope count", file, line);
+                rep_seterr(err, errlen, "%s:%d: bad scope count", file, line);
                 return -1;
             }
             h->scope = calloc((size_t)declared + 1, sizeof *h->scope);
             if (!h->scope) {
-                seterr(err, errlen, "%s: out of memory", file);
+                rep_seterr(err, errlen, "%s: out of memory", file);
                 return -1;
             }
         } else if (key_is(p, le, "contains", &v)) {
             char *colon = memchr(v, ':', (size_t)(le - v));
             if (declared < 0 || n_contains >= declared || !colon) {
-                seterr(err, errlen, "%s:%d: unexpected 'contains' line", file, line);
+                rep_seterr(err, errlen, "%s:%d: unexpected 'contains' line", file, line);
                 return -1;
             }
             if (!data) {
@@ -301,7 +253,7 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
             if (!data)
                 break;                       /* a listing needs only the head */
             if (declared < 0 || cur + 1 >= declared) {
-                seterr(err, errlen, "%s:%d: more scopes than declared", file, line);
+                rep_seterr(err, errlen, "%s:%d: more scopes than declared", file, line);
                 return -1;
             }
             sc = &h->scope[++cur];
@@ -320,7 +272,7 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
             /* the label follows the four numbers after exactly one blank */
             if (sscanf(v, "%d %d %39s %39s%n", &pl.col0, &pl.width, lo, hi, &used) != 4 ||
                 v + used >= le || v[used] != ' ') {
-                seterr(err, errlen, "%s:%d: bad plot line", file, line);
+                rep_seterr(err, errlen, "%s:%d: bad plot line", file, line);
                 return -1;
             }
             pl.ymin = strtod(lo, NULL);
@@ -329,7 +281,7 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
             ScopePlot *p2 = realloc(sc->plot, (size_t)(sc->n_plots + 1) * sizeof *p2);
             if (!p2 || !pl.label) {
                 free(pl.label);
-                seterr(err, errlen, "%s: out of memory", file);
+                rep_seterr(err, errlen, "%s: out of memory", file);
                 return -1;
             }
             sc->plot = p2;
@@ -341,7 +293,7 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
                                 errlen) != 0)
                 return -1;
             if (csv.n != rows) {
-                seterr(err, errlen, "%s:%d: %zu rows of data, %zu declared (a damaged file?)",
+                rep_seterr(err, errlen, "%s:%d: %zu rows of data, %zu declared (a damaged file?)",
                        file, line, csv.n, rows);
                 trace_free(&csv);
                 return -1;
@@ -352,7 +304,7 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
             for (int k = 0; k < sc->n_plots; k++)
                 if (sc->plot[k].col0 < 0 || sc->plot[k].width < 1 ||
                     sc->plot[k].col0 + sc->plot[k].width > csv.n_cols) {
-                    seterr(err, errlen, "%s: scope '%s': plot '%s' names columns the data "
+                    rep_seterr(err, errlen, "%s: scope '%s': plot '%s' names columns the data "
                            "does not have", file, sc->path, sc->plot[k].label);
                     trace_free(&csv);
                     return -1;
@@ -378,7 +330,7 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
             line++;
             continue;
         } else {
-            seterr(err, errlen, "%s:%d: unexpected line '%.*s'", file, line,
+            rep_seterr(err, errlen, "%s:%d: unexpected line '%.*s'", file, line,
                    (int)(le - p > 40 ? 40 : le - p), p);
             return -1;
         }
@@ -386,19 +338,19 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
         line++;
     }
     if (!h->label || !*h->label) {
-        seterr(err, errlen, "%s: no label (not a held set?)", file);
+        rep_seterr(err, errlen, "%s: no label (not a held set?)", file);
         return -1;
     }
     if (!h->created)
         h->created = strdup("?");
     if (declared < 0 || (data && cur + 1 != declared)) {
-        seterr(err, errlen, "%s: %d of %d scope sections (a damaged file?)", file, cur + 1,
+        rep_seterr(err, errlen, "%s: %d of %d scope sections (a damaged file?)", file, cur + 1,
                declared);
         return -1;
     }
     for (int k = 0; data && k < h->n_scope; k++)
         if (!h->scope[k].t && h->scope[k].n == 0 && !h->scope[k].col) {
-            seterr(err, errlen, "%s: scope '%s' has no data", file, h->scope[k].path);
+            rep_seterr(err, errlen, "%s: scope '%s' has no data", file, h->scope[k].path);
             return -1;
         }
     return 0;
@@ -441,9 +393,11 @@ int holds_load(const char *dir, int data, const char *skip, HeldSet **sets, int 
             break;
         snprintf(path, pl, "%s/%s", hdir, de->d_name);
         size_t len = 0;
-        char *text = slurp(path, &len);
+        char rerr[512];
+        char *text = rep_read_file(path, &len, rerr, sizeof rerr);
         if (!text) {
-            diag_warn(d, path, 0, 0, "cannot read this held set: %s", strerror(errno));
+            rep_report(d, 1, rerr);
+            diag_hint(d, "the set is left out; remove it from '%s'", hdir);
             free(path);
             continue;
         }
@@ -459,7 +413,7 @@ int holds_load(const char *dir, int data, const char *skip, HeldSet **sets, int 
         char err[512];
         HeldSet h;
         if (parse_held(path, text, len, data, &h, err, sizeof err) != 0) {
-            out_report(d, 1, err);
+            rep_report(d, 1, err);
             diag_hint(d, "the set is left out; `flange holds %s --drop LABEL` removes it", dir);
             held_free1(&h);
         } else if (skip && strcmp(h.label, skip) == 0) {
@@ -483,15 +437,15 @@ int holds_drop(const char *dir, const char *label, char *err, size_t errlen)
 {
     char *path = hold_path(dir, label);
     if (!path) {
-        seterr(err, errlen, "%s: out of memory", dir);
+        rep_seterr(err, errlen, "%s: out of memory", dir);
         return -1;
     }
     int rc = unlink(path);
     if (rc != 0) {
         if (errno == ENOENT)
-            seterr(err, errlen, "%s: no held set '%s'", dir, label);
+            rep_seterr(err, errlen, "%s: no held set '%s'", dir, label);
         else
-            seterr(err, errlen, "%s: cannot remove: %s", path, strerror(errno));
+            rep_seterr(err, errlen, "%s: cannot remove: %s", path, strerror(errno));
     } else {
         size_t n = strlen(dir) + 8;
         char *hd = malloc(n);
@@ -520,7 +474,7 @@ int holds_clear(const char *dir, int *count, char *err, size_t errlen)
         free(hd);
         if (e == ENOENT)
             return 0;
-        seterr(err, errlen, "%s/holds: %s", dir, strerror(e));
+        rep_seterr(err, errlen, "%s/holds: %s", dir, strerror(e));
         return -1;
     }
     int rc = 0;
@@ -537,7 +491,7 @@ int holds_clear(const char *dir, int *count, char *err, size_t errlen)
         }
         snprintf(path, pl, "%s/%s", hd, de->d_name);
         if (unlink(path) != 0) {
-            seterr(err, errlen, "%s: cannot remove: %s", path, strerror(errno));
+            rep_seterr(err, errlen, "%s: cannot remove: %s", path, strerror(errno));
             rc = -1;
         } else if (count) {
             (*count)++;
@@ -656,7 +610,7 @@ int cmd_holds(int argc, char **argv)
     if (clear) {
         int n = 0;
         if (holds_clear(dir, &n, err, sizeof err) != 0) {
-            out_report(&d, 0, err);
+            rep_report(&d, 0, err);
             return 1;
         }
         printf("%s: removed %d held set%s\n", dir, n, n == 1 ? "" : "s");
@@ -667,7 +621,7 @@ int cmd_holds(int argc, char **argv)
             printf("%s: removed held set '%s'\n", dir, drop);
             return 0;
         }
-        out_report(&d, 0, err);
+        rep_report(&d, 0, err);
         HeldSet *hs;
         int n;
         if (holds_load(dir, 0, NULL, &hs, &n, &d) == 0) {

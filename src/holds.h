@@ -49,4 +49,8 @@ int  holds_plot(const ScopeRec *s, const char *label);
 int  holds_report_stale(const HeldSet *sets, int n, const ScopeRec *cur, int n_cur,
                         DiagList *d);
 
+/* flange holds DIR [--drop LABEL | --clear]; argv[0] is the first argument
+ * after the command name.  Exit codes: 0 done, 1 data error, 2 usage error. */
+int  cmd_holds(int argc, char **argv);
+
 #endif

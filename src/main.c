@@ -15,6 +15,8 @@
 #include <time.h>
 
 #include "dgm.h"
+#include "holds.h"
+#include "measure.h"
 #include "model.h"
 #include "output.h"
 #include "registry.h"

@@ -13,7 +13,7 @@
 #include <string.h>
 
 #include "diag.h"
-#include "output.h"
+#include "report.h"
 #include "trace.h"
 
 /*---- Values ----*/
@@ -606,7 +606,7 @@ int cmd_measure(int argc, char **argv)
     ScopeRec s;
     char err[512];
     if (trace_read_csv(file, &s, err, sizeof err) != 0) {
-        out_report(&d, 0, err);
+        rep_report(&d, 0, err);
         return 1;
     }
     int col = find_column(&s, name);

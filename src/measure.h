@@ -1,8 +1,8 @@
 /* measure.h: what PLECS's data cursors answer, on one recorded trace.
  * A trace is n samples (t[i], y[i]) with t non-decreasing; two samples with
  * equal t are a discontinuity, and the value "at" that time is the one after
- * it.  Between samples the trace is linear.  `flange measure` (cmd_measure,
- * declared in output.h) is the command-line face of these functions.
+ * it.  Between samples the trace is linear.  `flange measure` (cmd_measure)
+ * is the command-line face of these functions.
  * SPDX-License-Identifier: MIT */
 #ifndef FLANGE_MEASURE_H
 #define FLANGE_MEASURE_H
@@ -48,5 +48,9 @@ double meas_freq(const double *t, const double *y, size_t n);
  * c + a cos + b sin over the whole periods of f that end at the trace's end.
  * NAN when the trace is shorter than one period. */
 double meas_amp(const double *t, const double *y, size_t n, double f);
+
+/* flange measure CSV TRACE OPTION...; argv[0] is the first argument after
+ * the command name.  Exit codes: 0 done, 1 data error, 2 usage error. */
+int    cmd_measure(int argc, char **argv);
 
 #endif

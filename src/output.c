@@ -15,40 +15,7 @@
 #include "holds.h"
 #include "measure.h"
 #include "render.h"
-
-void out_report(DiagList *d, int warn, const char *msg)
-{
-    const char *sep = strstr(msg, ": ");
-    if (!sep) {
-        if (warn)
-            diag_warn(d, NULL, 0, 0, "%s", msg);
-        else
-            diag_err(d, NULL, 0, 0, "%s", msg);
-        return;
-    }
-    /* "FILE:LINE:COL" or "FILE:LINE" or "FILE" before the first ": " */
-    size_t n = (size_t)(sep - msg);
-    int nums[2] = { 0, 0 }, got = 0;
-    size_t end = n;
-    for (int k = 0; k < 2; k++) {
-        size_t j = end;
-        while (j > 0 && msg[j - 1] >= '0' && msg[j - 1] <= '9')
-            j--;
-        if (j == end || j == 0 || msg[j - 1] != ':')
-            break;
-        nums[k] = atoi(msg + j);
-        got++;
-        end = j - 1;
-    }
-    char *file = strndup(msg, end);
-    int line = got == 2 ? nums[1] : got == 1 ? nums[0] : 0;
-    int col = got == 2 ? nums[0] : 0;
-    if (warn)
-        diag_warn(d, file, line, col, "%s", sep + 2);
-    else
-        diag_err(d, file, line, col, "%s", sep + 2);
-    free(file);
-}
+#include "report.h"
 
 /*---- The scope as the renderer sees it ----*/
 
@@ -291,11 +258,11 @@ int out_write(const ScopeRec *s, int n, const char *dir, const OutOpts *o, DiagL
     }
     for (int k = 0; k < n; k++)
         if (trace_write_csv(&s[k], dir, err, sizeof err) != 0) {
-            out_report(d, 0, err);
+            rep_report(d, 0, err);
             return -1;
         }
     if (o->hold && holds_save(dir, o->hold, s, n, err, sizeof err) != 0) {
-        out_report(d, 0, err);
+        rep_report(d, 0, err);
         return -1;
     }
     if (!o->png && o->n_cursors == 0)
@@ -327,7 +294,7 @@ int out_write(const ScopeRec *s, int n, const char *dir, const OutOpts *o, DiagL
                 } else {
                     snprintf(png, pl, "%s/%s.png", dir, s[k].stem);
                     if (draw(&b.sc, png, err, sizeof err) != 0) {
-                        out_report(d, 0, err);
+                        rep_report(d, 0, err);
                         rc = -1;
                     }
                     free(png);

@@ -1,6 +1,5 @@
 /* output.h: what happens to recorded scope data after a run: CSV files, held
- * sets, pictures (through the lazily loaded renderer) and cursor readings;
- * and the `flange measure` / `flange holds` commands.
+ * sets, pictures (through the lazily loaded renderer) and cursor readings.
  * SPDX-License-Identifier: MIT */
 #ifndef FLANGE_OUTPUT_H
 #define FLANGE_OUTPUT_H
@@ -23,15 +22,5 @@ typedef struct OutOpts {
  * The renderer (libflange-render.so next to the executable, or $FLANGE_RENDER)
  * is loaded only when o->png is set. */
 int out_write(const ScopeRec *s, int n, const char *dir, const OutOpts *o, DiagList *d);
-
-/* The subcommands; argv[0] is the first argument after the command name.
- * Exit codes: 0 done, 1 data error, 2 usage error. */
-int cmd_measure(int argc, char **argv);  /* flange measure CSV TRACE OPTION... */
-int cmd_holds(int argc, char **argv);    /* flange holds DIR [--drop LABEL | --clear] */
-
-/* Report a message of the form "FILE: text" or "FILE:LINE:COL: text" (what
- * trace.c and holds.c put in their err buffers) as an error (warn = 0) or a
- * warning placed at that file and position. */
-void out_report(DiagList *d, int warn, const char *msg);
 
 #endif

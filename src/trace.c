@@ -2,14 +2,13 @@
  * The CSV is `time,<heading>...` with RFC 4180 quoting of headings and
  * numbers in shortest round-trip form, so write -> read is bit-exact.
  * Messages put in `err` start with the file they are about: "FILE: ..." or
- * "FILE:LINE:COL: ..." (out_report in output.c turns them into diagnostics).
+ * "FILE:LINE:COL: ..." (rep_report in report.c turns them into diagnostics).
  * SPDX-License-Identifier: MIT */
 #include "trace.h"
 
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -17,17 +16,7 @@
 #include <time.h>
 #include <unistd.h>
 
-static void seterr(char *err, size_t n, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-static void seterr(char *err, size_t n, const char *fmt, ...)
-{
-    if (!err || !n)
-        return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, n, fmt, ap);
-    va_end(ap);
-}
+#include "report.h"
 
 /*---- Samples ----*/
 
@@ -361,7 +350,7 @@ static int atomic_open(Atomic *a, const char *path, char *err, size_t errlen)
         int rc = dir ? make_dirs(dir) : -1;
         int e = errno;
         if (rc != 0) {
-            seterr(err, errlen, "%s: cannot create directory '%s': %s", path,
+            rep_seterr(err, errlen, "%s: cannot create directory '%s': %s", path,
                    dir ? dir : "?", strerror(e));
             free(dir);
             return -1;
@@ -372,7 +361,7 @@ static int atomic_open(Atomic *a, const char *path, char *err, size_t errlen)
     a->tmp = malloc(n);
     a->path = strdup(path);
     if (!a->tmp || !a->path) {
-        seterr(err, errlen, "%s: out of memory", path);
+        rep_seterr(err, errlen, "%s: out of memory", path);
         goto fail;
     }
     /* O_EXCL with a name unique to this process and moment; the kernel
@@ -389,14 +378,14 @@ static int atomic_open(Atomic *a, const char *path, char *err, size_t errlen)
             break;
     }
     if (fd < 0) {
-        seterr(err, errlen, "%s: cannot create a temporary file: %s", path, strerror(errno));
+        rep_seterr(err, errlen, "%s: cannot create a temporary file: %s", path, strerror(errno));
         goto fail;
     }
     a->f = fdopen(fd, "w");
     if (!a->f) {
         close(fd);
         unlink(a->tmp);
-        seterr(err, errlen, "%s: %s", path, strerror(errno));
+        rep_seterr(err, errlen, "%s: %s", path, strerror(errno));
         goto fail;
     }
     return 0;
@@ -419,12 +408,12 @@ static int atomic_close(Atomic *a, int ok, char *err, size_t errlen)
     if (!ok) {
         fclose(a->f);
     } else if (fflush(a->f) != 0 || ferror(a->f)) {
-        seterr(err, errlen, "%s: cannot write: %s", a->path, strerror(errno));
+        rep_seterr(err, errlen, "%s: cannot write: %s", a->path, strerror(errno));
         fclose(a->f);
     } else if (fclose(a->f) != 0) {
-        seterr(err, errlen, "%s: cannot write: %s", a->path, strerror(errno));
+        rep_seterr(err, errlen, "%s: cannot write: %s", a->path, strerror(errno));
     } else if (rename(a->tmp, a->path) != 0) {
-        seterr(err, errlen, "%s: cannot replace: %s", a->path, strerror(errno));
+        rep_seterr(err, errlen, "%s: cannot replace: %s", a->path, strerror(errno));
     } else {
         rc = 0;
     }
@@ -443,7 +432,7 @@ int write_atomic(const char *path, const void *data, size_t len, char *err, size
         return -1;
     int ok = fwrite(data, 1, len, a.f) == len;
     if (!ok)
-        seterr(err, errlen, "%s: cannot write: %s", path, strerror(errno));
+        rep_seterr(err, errlen, "%s: cannot write: %s", path, strerror(errno));
     return atomic_close(&a, ok, err, errlen);
 }
 
@@ -452,7 +441,7 @@ int trace_write_csv(const ScopeRec *s, const char *dir, char *err, size_t errlen
     size_t n = strlen(dir) + strlen(s->stem) + 8;
     char *path = malloc(n);
     if (!path) {
-        seterr(err, errlen, "%s: out of memory", dir);
+        rep_seterr(err, errlen, "%s: out of memory", dir);
         return -1;
     }
     snprintf(path, n, "%s%s%s.csv", dir, *dir && dir[strlen(dir) - 1] != '/' ? "/" : "", s->stem);
@@ -461,7 +450,7 @@ int trace_write_csv(const ScopeRec *s, const char *dir, char *err, size_t errlen
     if (atomic_open(&a, path, err, errlen) == 0) {
         int ok = trace_csv_fprint(s, a.f) == 0;
         if (!ok)
-            seterr(err, errlen, "%s: cannot write: %s", path, strerror(errno));
+            rep_seterr(err, errlen, "%s: cannot write: %s", path, strerror(errno));
         rc = atomic_close(&a, ok, err, errlen);
     }
     free(path);
@@ -485,7 +474,7 @@ static char *read_field(Cur *c, int *eor, char *err, size_t errlen)
     size_t cap = 32, n = 0;
     char *out = malloc(cap);
     if (!out) {
-        seterr(err, errlen, "%s: out of memory", c->name);
+        rep_seterr(err, errlen, "%s: out of memory", c->name);
         return NULL;
     }
     const char *start = c->p;
@@ -494,7 +483,7 @@ static char *read_field(Cur *c, int *eor, char *err, size_t errlen)
         c->p++;
         for (;;) {
             if (c->p >= c->end) {
-                seterr(err, errlen, "%s:%d:%d: unterminated quoted field", c->name, line0,
+                rep_seterr(err, errlen, "%s:%d:%d: unterminated quoted field", c->name, line0,
                        col0);
                 free(out);
                 return NULL;
@@ -514,7 +503,7 @@ static char *read_field(Cur *c, int *eor, char *err, size_t errlen)
                 char *o2 = realloc(out, cap *= 2);
                 if (!o2) {
                     free(out);
-                    seterr(err, errlen, "%s: out of memory", c->name);
+                    rep_seterr(err, errlen, "%s: out of memory", c->name);
                     return NULL;
                 }
                 out = o2;
@@ -524,7 +513,7 @@ static char *read_field(Cur *c, int *eor, char *err, size_t errlen)
         if (c->p < c->end && *c->p == '\r')
             c->p++;
         if (c->p < c->end && *c->p != ',' && *c->p != '\n') {
-            seterr(err, errlen, "%s:%d:%d: text after a closing quote", c->name, c->line,
+            rep_seterr(err, errlen, "%s:%d:%d: text after a closing quote", c->name, c->line,
                    cur_col(c, c->p));
             free(out);
             return NULL;
@@ -541,7 +530,7 @@ static char *read_field(Cur *c, int *eor, char *err, size_t errlen)
             char *o2 = realloc(out, n + 1);
             if (!o2) {
                 free(out);
-                seterr(err, errlen, "%s: out of memory", c->name);
+                rep_seterr(err, errlen, "%s: out of memory", c->name);
                 return NULL;
             }
             out = o2;
@@ -679,7 +668,7 @@ int trace_csv_parse(const char *text, size_t len, const char *name, int line0,
         c.p++;
     }
     if (c.p >= c.end) {
-        seterr(err, errlen, "%s: no header row (empty file)", name);
+        rep_seterr(err, errlen, "%s: no header row (empty file)", name);
         return -1;
     }
     int capc = 8, eor = 0;
@@ -687,7 +676,7 @@ int trace_csv_parse(const char *text, size_t len, const char *name, int line0,
     char *first = s->col ? read_field(&c, &eor, err, errlen) : NULL;
     if (!first) {
         if (!s->col)
-            seterr(err, errlen, "%s: out of memory", name);
+            rep_seterr(err, errlen, "%s: out of memory", name);
         goto fail;
     }
     free(first);                       /* the time column's heading: any name */
@@ -699,7 +688,7 @@ int trace_csv_parse(const char *text, size_t len, const char *name, int line0,
             char **c2 = realloc(s->col, (size_t)(capc *= 2) * sizeof *c2);
             if (!c2) {
                 free(h);
-                seterr(err, errlen, "%s: out of memory", name);
+                rep_seterr(err, errlen, "%s: out of memory", name);
                 goto fail;
             }
             s->col = c2;
@@ -709,7 +698,7 @@ int trace_csv_parse(const char *text, size_t len, const char *name, int line0,
     size_t nc = (size_t)s->n_cols;
     double *row = malloc((nc + 1) * sizeof *row);
     if (!row) {
-        seterr(err, errlen, "%s: out of memory", name);
+        rep_seterr(err, errlen, "%s: out of memory", name);
         goto fail;
     }
     while (c.p < c.end) {
@@ -742,14 +731,14 @@ int trace_csv_parse(const char *text, size_t len, const char *name, int line0,
                 goto fail;
             }
             if (k > nc) {
-                seterr(err, errlen, "%s:%d:%d: more fields than the %zu of the header row",
+                rep_seterr(err, errlen, "%s:%d:%d: more fields than the %zu of the header row",
                        name, line, (int)(fs - lp) + 1, nc + 1);
                 free(f);
                 free(row);
                 goto fail;
             }
             if (parse_num(f, &row[k]) != 0) {
-                seterr(err, errlen, "%s:%d:%d: not a number: '%.40s'", name, line,
+                rep_seterr(err, errlen, "%s:%d:%d: not a number: '%.40s'", name, line,
                        (int)(fs - lp) + 1, f);
                 free(f);
                 free(row);
@@ -759,24 +748,24 @@ int trace_csv_parse(const char *text, size_t len, const char *name, int line0,
             k++;
         }
         if (k != nc + 1) {
-            seterr(err, errlen, "%s:%d: %zu fields, the header row has %zu", name, line, k,
+            rep_seterr(err, errlen, "%s:%d: %zu fields, the header row has %zu", name, line, k,
                    nc + 1);
             free(row);
             goto fail;
         }
         if (isnan(row[0])) {
-            seterr(err, errlen, "%s:%d:1: time is not a number", name, line);
+            rep_seterr(err, errlen, "%s:%d:1: time is not a number", name, line);
             free(row);
             goto fail;
         }
         if (s->n > 0 && row[0] < s->t[s->n - 1]) {
-            seterr(err, errlen, "%s:%d:1: time goes backwards (%.17g after %.17g)", name,
+            rep_seterr(err, errlen, "%s:%d:1: time goes backwards (%.17g after %.17g)", name,
                    line, row[0], s->t[s->n - 1]);
             free(row);
             goto fail;
         }
         if (trace_append(s, row[0], row + 1) != 0) {
-            seterr(err, errlen, "%s: out of memory", name);
+            rep_seterr(err, errlen, "%s: out of memory", name);
             free(row);
             goto fail;
         }
@@ -786,7 +775,7 @@ int trace_csv_parse(const char *text, size_t len, const char *name, int line0,
         *used = len;
 done:
     if (group_plots(s) != 0) {
-        seterr(err, errlen, "%s: out of memory", name);
+        rep_seterr(err, errlen, "%s: out of memory", name);
         goto fail;
     }
     return 0;
@@ -798,38 +787,10 @@ fail:
 int trace_read_csv(const char *path, ScopeRec *s, char *err, size_t errlen)
 {
     memset(s, 0, sizeof *s);
-    FILE *f = fopen(path, "rb");
-    if (!f) {
-        seterr(err, errlen, "%s: cannot open: %s", path, strerror(errno));
+    size_t len;
+    char *text = rep_read_file(path, &len, err, errlen);
+    if (!text)
         return -1;
-    }
-    char *text = NULL;
-    size_t len = 0, cap = 0;
-    for (;;) {
-        if (len + 65536 > cap) {
-            size_t nc = cap ? 2 * cap : 1 << 16;
-            char *t2 = realloc(text, nc);
-            if (!t2) {
-                free(text);
-                fclose(f);
-                seterr(err, errlen, "%s: out of memory", path);
-                return -1;
-            }
-            text = t2;
-            cap = nc;
-        }
-        size_t got = fread(text + len, 1, cap - len, f);
-        len += got;
-        if (got == 0)
-            break;
-    }
-    int bad = ferror(f);
-    fclose(f);
-    if (bad) {
-        free(text);
-        seterr(err, errlen, "%s: read error", path);
-        return -1;
-    }
     int rc = trace_csv_parse(text, len, path, 1, s, NULL, err, errlen);
     free(text);
     if (rc != 0)
@@ -843,7 +804,7 @@ int trace_read_csv(const char *path, ScopeRec *s, char *err, size_t errlen)
     s->path = strndup(base, bl);
     if (!s->stem || !s->path) {
         trace_free(s);
-        seterr(err, errlen, "%s: out of memory", path);
+        rep_seterr(err, errlen, "%s: out of memory", path);
         return -1;
     }
     return 0;

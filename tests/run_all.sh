@@ -1,6 +1,9 @@
 #!/bin/sh
 # Run every unit-test program given, then the command-line tests; print the
-# totals as "N passed, N failed" and fail if anything failed.
+# totals as "N passed, N failed" and fail if anything failed.  With --unit
+# first, only the unit-test programs (`make unit`).
+unit_only=0
+[ "$1" = --unit ] && { unit_only=1; shift; }
 pass=0; fail=0; broken=""
 for t in "$@"; do
     out=$("$t" 2>&1); rc=$?
@@ -17,7 +20,7 @@ for t in "$@"; do
 done
 # command-line scripts: tests/cli.sh and tests/cli_*.sh, each ending in "NAME: N passed, N failed"
 for c in tests/cli.sh tests/cli_*.sh; do
-    [ -f "$c" ] || continue
+    [ -f "$c" ] && [ $unit_only = 0 ] || continue
     name=$(basename "$c" .sh)
     out=$(bash "$c" 2>&1); rc=$?
     line=$(printf '%s\n' "$out" | grep -E '^[a-z_]+: [0-9]+ passed, [0-9]+ failed' | tail -n 1)

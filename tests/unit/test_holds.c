@@ -13,6 +13,7 @@
 
 #include "holds.h"
 #include "output.h"
+#include "report.h"
 #include "trace.h"
 
 static char tmp[64];
@@ -413,11 +414,11 @@ static void test_out_write(void)
     fflush(d.out);
     CHECK_HAS(msg + before, "Scope.csv: error: cannot create directory");
 
-    /* out_report places positions */
+    /* rep_report places positions */
     before = mlen;
-    out_report(&d, 0, "a.csv:3:7: not a number");
-    out_report(&d, 1, "b.hold:9: short");
-    out_report(&d, 0, "c.png: cannot write: No space left on device");
+    rep_report(&d, 0, "a.csv:3:7: not a number");
+    rep_report(&d, 1, "b.hold:9: short");
+    rep_report(&d, 0, "c.png: cannot write: No space left on device");
     fflush(d.out);
     CHECK_HAS(msg + before, "a.csv:3:7: error: not a number\n");
     CHECK_HAS(msg + before, "b.hold:9: warning: short\n");
