@@ -9,6 +9,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
+#include <search.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -552,45 +553,57 @@ static char *read_field(Cur *c, int *eor, char *err, size_t errlen)
 }
 
 /* Group columns into plots by plot label, in order of first appearance;
- * columns of one plot become adjacent (data permuted to match). */
+ * columns of one plot become adjacent (data permuted to match).  Labels are
+ * found by hash (glibc's hsearch_r), so a file of 10^5 columns takes no
+ * longer per column than one of ten. */
 static int group_plots(ScopeRec *s)
 {
     int nc = s->n_cols;
-    char **lab = calloc((size_t)nc + 1, sizeof *lab);
     int *plot_of = calloc((size_t)nc + 1, sizeof *plot_of);
     int *perm = calloc((size_t)nc + 1, sizeof *perm);
+    int *next = NULL;
     s->plot = calloc((size_t)nc + 1, sizeof *s->plot);
-    int rc = -1;
-    if (!lab || !plot_of || !perm || !s->plot)
+    struct hsearch_data ht;
+    memset(&ht, 0, sizeof ht);
+    int rc = -1, have_ht = 0;
+    if (!plot_of || !perm || !s->plot || !hcreate_r((size_t)nc + 16, &ht))
         goto done;
+    have_ht = 1;
     s->n_plots = 0;
     for (int k = 0; k < nc; k++) {
         size_t len = strlen(s->col[k]) + 1;
-        lab[k] = malloc(len);
-        if (!lab[k])
+        char *lab = malloc(len);
+        if (!lab)
             goto done;
-        trace_plot_of(s->col[k], lab[k], len);
-        int p = 0;
-        while (p < s->n_plots && strcmp(s->plot[p].label, lab[k]) != 0)
-            p++;
-        if (p == s->n_plots) {
-            s->plot[p].label = strdup(lab[k]);
-            if (!s->plot[p].label)
-                goto done;
+        trace_plot_of(s->col[k], lab, len);
+        ENTRY e = { lab, NULL }, *found = NULL;
+        if (!hsearch_r(e, FIND, &found, &ht) || !found) {
+            int p = s->n_plots;
+            s->plot[p].label = lab;             /* the table's key from now on */
             s->plot[p].ymin = s->plot[p].ymax = NAN;
             s->n_plots++;
+            e.data = (void *)(intptr_t)p;
+            if (!hsearch_r(e, ENTER, &found, &ht))
+                goto done;
+        } else {
+            free(lab);
         }
+        int p = (int)(intptr_t)found->data;
         plot_of[k] = p;
         s->plot[p].width++;
     }
+    /* each plot's first column, then every column to its place in order */
+    next = malloc(((size_t)s->n_plots + 1) * sizeof *next);
+    if (!next)
+        goto done;
     int pos = 0;
     for (int p = 0; p < s->n_plots; p++) {
-        s->plot[p].col0 = pos;
-        for (int k = 0; k < nc; k++)
-            if (plot_of[k] == p)
-                perm[pos++] = k;
+        s->plot[p].col0 = next[p] = pos;
+        pos += s->plot[p].width;
     }
     int identity = 1;
+    for (int k = 0; k < nc; k++)
+        perm[next[plot_of[k]]++] = k;
     for (int k = 0; k < nc; k++)
         identity &= perm[k] == k;
     if (!identity) {
@@ -615,9 +628,9 @@ static int group_plots(ScopeRec *s)
     }
     rc = 0;
 done:
-    for (int k = 0; lab && k < nc; k++)
-        free(lab[k]);
-    free(lab);
+    if (have_ht)
+        hdestroy_r(&ht);
+    free(next);
     free(plot_of);
     free(perm);
     return rc;

@@ -42,5 +42,20 @@ edges() {
 loop=$(edges | tsort 2>&1 >/dev/null | tr '\n' ' ')
 [ -z "$loop" ] && ok || bad "include cycle among src/ modules: $loop"
 
+# --- bounded resources: measure is linear in the columns (10^5 columns took
+# over 20 s of CPU when plot labels were found by linear search; now 0.1 s:
+# the CPU limit is a bound with a wide margin, not a timing)
+awk 'BEGIN { n = 100000; printf "time"; for (k = 0; k < n; k++) printf ",c%d", k; print "";
+             for (r = 0; r < 3; r++) { printf "%d", r; for (k = 0; k < n; k++) printf ",%d", r * k; print "" } }' > "$T/wide.csv"
+expect 0 "measure on 10^5 columns" -- bash -c "ulimit -t 10; exec $F measure $T/wide.csv c99999 --final"
+[ "$(cat "$T/out")" = 199998 ] && ok || bad "measure on 10^5 columns: got '$(head -c 80 "$T/out")', expected 199998"
+# a FIFO is refused at once, as a CSV and in holds/ (timeout: a guard against the old hang)
+mkfifo "$T/fifo.csv"
+expect 1 "FIFO as CSV" -- timeout 20 $F measure "$T/fifo.csv" a --max; has "FIFO as CSV" "fifo.csv: error: not a regular file (a FIFO)"
+mkdir -p "$T/ff/holds"; mkfifo "$T/ff/holds/Run 9.hold"
+expect 0 "FIFO in holds/: the run goes on" -- timeout 20 $F run models/examples/first_order.json -o "$T/ff" --no-png --cursor 1
+has "FIFO in holds/" "Run 9.hold: warning: not a regular file (a FIFO)"
+expect 0 "FIFO in holds/: listing" -- timeout 20 $F holds "$T/ff"; has "FIFO in holds/: listing" "not a regular file (a FIFO)"
+
 echo "cli_harden: $pass passed, $fail failed"
 [ "$fail" = 0 ]
