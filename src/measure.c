@@ -5,7 +5,6 @@
 #include "measure.h"
 
 #include <errno.h>
-#include <fftw3.h>
 #include <lapacke.h>
 #include <math.h>
 #include <stdio.h>
@@ -249,211 +248,19 @@ double meas_cross(const double *t, const double *y, size_t n, double level)
 
 /*---- Spectra ----*/
 
-/* Smallest 2^a 3^b 5^c >= n: sizes FFTW transforms fastest. */
-static size_t nice_size(size_t n)
-{
-    for (size_t m = n;; m++) {
-        size_t r = m;
-        while (r % 2 == 0)
-            r /= 2;
-        while (r % 3 == 0)
-            r /= 3;
-        while (r % 5 == 0)
-            r /= 5;
-        if (r == 1)
-            return m;
-    }
-}
-
 /* Solve the SPD system G c = r (m x m, G overwritten).  0 or -1. */
 static int solve_spd(double *G, double *r, int m)
 {
     return LAPACKE_dposv(LAPACK_ROW_MAJOR, 'U', m, 1, G, m, r, 1) == 0 ? 0 : -1;
 }
 
-/* Least-squares amplitudes of sinusoids at the k frequencies f (plus a
- * constant) on uniform samples x[j] at times j*dt. */
-static int fit_amplitudes(const double *x, size_t N, double dt, const double *f, int k, double *amp)
+double meas_amp(const double *t, const double *y, size_t n, double f, MeasAmpInfo *info)
 {
-    int m = 2 * k + 1;
-    double *G = calloc((size_t)m * (size_t)m, sizeof *G);
-    double *r = calloc((size_t)m, sizeof *r);
-    double *phi = malloc((size_t)m * sizeof *phi);
-    double *c = malloc((size_t)k * sizeof *c), *s = malloc((size_t)k * sizeof *s);
-    double *cd = malloc((size_t)k * sizeof *cd), *sd = malloc((size_t)k * sizeof *sd);
-    int rc = -1;
-    if (!G || !r || !phi || !c || !s || !cd || !sd)
-        goto done;
-    for (int q = 0; q < k; q++) {
-        cd[q] = cos(2 * M_PI * f[q] * dt);
-        sd[q] = sin(2 * M_PI * f[q] * dt);
-    }
-    for (size_t j = 0; j < N; j++) {
-        /* cos/sin by rotation, re-anchored every 1024 samples */
-        for (int q = 0; q < k; q++) {
-            if (j % 1024 == 0) {
-                c[q] = cos(2 * M_PI * f[q] * dt * (double)j);
-                s[q] = sin(2 * M_PI * f[q] * dt * (double)j);
-            } else {
-                double c2 = c[q] * cd[q] - s[q] * sd[q];
-                s[q] = s[q] * cd[q] + c[q] * sd[q];
-                c[q] = c2;
-            }
-        }
-        phi[0] = 1;
-        for (int q = 0; q < k; q++) {
-            phi[1 + 2 * q] = c[q];
-            phi[2 + 2 * q] = s[q];
-        }
-        for (int a = 0; a < m; a++) {
-            r[a] += phi[a] * x[j];
-            for (int b = a; b < m; b++)
-                G[a * m + b] += phi[a] * phi[b];
-        }
-    }
-    if (solve_spd(G, r, m) != 0)
-        goto done;
-    for (int q = 0; q < k; q++)
-        amp[q] = hypot(r[1 + 2 * q], r[2 + 2 * q]);
-    rc = 0;
-done:
-    free(G);
-    free(r);
-    free(phi);
-    free(c);
-    free(s);
-    free(cd);
-    free(sd);
-    return rc;
-}
-
-typedef struct Peak { double mag; size_t bin; } Peak;
-
-static int by_mag_desc(const void *a, const void *b)
-{
-    double x = ((const Peak *)a)->mag, y = ((const Peak *)b)->mag;
-    return x < y ? 1 : x > y ? -1 : 0;
-}
-
-int meas_fft(const double *t, const double *y, size_t n, int k, double *freq, double *amp)
-{
-    if (n < 4 || k < 1 || !(t[n - 1] > t[0]))
-        return 0;
-    double T = t[n - 1] - t[0];
-    /* samples already equally spaced (fixed-step output) are used as they
-     * are: resampling by linear interpolation would shave the crests */
-    int uniform = n <= (1u << 22);
-    for (size_t i = 1; i < n && uniform; i++)
-        uniform = fabs((t[i] - t[i - 1]) - T / (double)(n - 1)) <= 1e-9 * T / (double)(n - 1);
-    size_t N = n < 1024 ? 1024 : n;
-    if (N > (1u << 22))
-        N = 1u << 22;
-    N = uniform ? n : nice_size(N);
-    double dt = uniform ? T / (double)(n - 1) : T / (double)N;
-    double TN = dt * (double)N;            /* the record length the bins divide */
-    double *x = fftw_malloc(N * sizeof *x);
-    fftw_complex *X = fftw_malloc((N / 2 + 1) * sizeof *X);
-    double *raw = malloc(N * sizeof *raw);
-    Peak *pk = NULL;
-    int found = -1;
-    if (!x || !X || !raw)
-        goto done;
-    /* uniform resampling, value after a jump, by one sweep */
-    size_t i = 0;
-    for (size_t j = 0; j < N; j++) {
-        double tj = t[0] + (double)j * dt;
-        while (i + 1 < n && t[i + 1] <= tj)
-            i++;
-        raw[j] = interp(t, y, n, (long)i, tj);
-        if (!isfinite(raw[j])) {
-            found = 0;                     /* no spectrum of a trace with gaps */
-            goto done;
-        }
-    }
-    /* remove the least-squares line so that a ramp does not leak into the
-     * low bins; then a periodic Hann window */
-    double sx = 0, sjx = 0, jm = 0.5 * (double)(N - 1);
-    for (size_t j = 0; j < N; j++) {
-        sx += raw[j];
-        sjx += ((double)j - jm) * raw[j];
-    }
-    double a0 = sx / (double)N;
-    double b0 = sjx / ((double)N * ((double)N * (double)N - 1) / 12);
-    for (size_t j = 0; j < N; j++) {
-        raw[j] -= a0 + b0 * ((double)j - jm);
-        x[j] = raw[j] * (0.5 - 0.5 * cos(2 * M_PI * (double)j / (double)N));
-    }
-    fftw_plan plan = fftw_plan_dft_r2c_1d((int)N, x, X, FFTW_ESTIMATE);
-    if (!plan)
-        goto done;
-    fftw_execute(plan);
-    fftw_destroy_plan(plan);
-    size_t nb = N / 2 + 1;
-    double *mag = x;                       /* reuse: x is no longer needed */
-    for (size_t m = 0; m < nb; m++)
-        mag[m] = hypot(X[m][0], X[m][1]);
-    size_t np = 0;
-    pk = malloc(nb * sizeof *pk);
-    if (!pk)
-        goto done;
-    for (size_t m = 2; m + 1 < nb; m++)
-        if (mag[m] > mag[m - 1] && mag[m] >= mag[m + 1] && mag[m] > 0)
-            pk[np++] = (Peak){ mag[m], m };
-    qsort(pk, np, sizeof *pk, by_mag_desc);
-    int kk = np < (size_t)k ? (int)np : k;
-    for (int q = 0; q < kk; q++) {
-        size_t m = pk[q].bin;
-        /* exact offset of a pure tone between bins for the Hann window:
-         * |X[m±1]| / |X[m]| = (1 + d) / (2 - d) */
-        double left = mag[m - 1], right = mag[m + 1], d;
-        if (right >= left) {
-            double al = right / mag[m];
-            d = (2 * al - 1) / (al + 1);
-        } else {
-            double al = left / mag[m];
-            d = -(2 * al - 1) / (al + 1);
-        }
-        if (d < -0.5)
-            d = -0.5;
-        if (d > 0.5)
-            d = 0.5;
-        freq[q] = ((double)m + d) / TN;
-    }
-    if (kk > 0 && fit_amplitudes(raw, N, dt, freq, kk, amp) != 0)
-        goto done;
-    /* largest first after the fit; drop numerical dust */
-    for (int a = 1; a < kk; a++)
-        for (int b = a; b > 0 && amp[b] > amp[b - 1]; b--) {
-            double tf = freq[b], ta = amp[b];
-            freq[b] = freq[b - 1];
-            amp[b] = amp[b - 1];
-            freq[b - 1] = tf;
-            amp[b - 1] = ta;
-        }
-    double scale = 0;
-    for (size_t j = 0; j < n; j++)
-        scale = fmax(scale, fabs(y[j]));
-    while (kk > 1 && !(amp[kk - 1] > 1e-9 * amp[0]))
-        kk--;
-    if (kk > 0 && !(amp[0] > 1e-11 * scale))
-        kk = 0;                            /* rounding noise of a smooth trace */
-    found = kk;
-done:
-    fftw_free(x);
-    fftw_free(X);
-    free(raw);
-    free(pk);
-    return found;
-}
-
-double meas_freq(const double *t, const double *y, size_t n)
-{
-    double f, a;
-    return meas_fft(t, y, n, 1, &f, &a) == 1 ? f : NAN;
-}
-
-double meas_amp(const double *t, const double *y, size_t n, double f)
-{
+    MeasAmpInfo dummy;
+    if (!info)
+        info = &dummy;
+    *info = (MeasAmpInfo){ MEAS_SHORT, 0, 0 };
+    MeasWhy *why = &info->why;
     if (n < 2 || !(f > 0) || !isfinite(f))
         return NAN;
     double T = t[n - 1] - t[0];
@@ -464,11 +271,23 @@ double meas_amp(const double *t, const double *y, size_t n, double f)
     size_t wn;
     if (meas_window(t, y, n, t[n - 1] - periods / f, NAN, &wt, &wy, &wn) != 0)
         return NAN;
+    double Tw = wt[wn - 1] - wt[0];
+    info->n = wn;
+    info->span = Tw;
+    /* two samples per period on average, or the fit sees an alias */
+    *why = MEAS_ALIASED;
+    if (f > (double)(wn - 1) / (2 * Tw)) {
+        free(wt);
+        free(wy);
+        return NAN;
+    }
     /* normal equations of c + a cos + b sin, trapezoid-weighted */
     double G[9] = { 0 }, r[3] = { 0 }, w = 2 * M_PI * f, ta = wt[0];
+    int finite = 1;
     for (size_t i = 0; i < wn; i++) {
         double h = (i > 0 ? wt[i] - wt[i - 1] : 0) + (i + 1 < wn ? wt[i + 1] - wt[i] : 0);
         double p[3] = { 1, cos(w * (wt[i] - ta)), sin(w * (wt[i] - ta)) };
+        finite &= isfinite(wy[i]) != 0;
         for (int a = 0; a < 3; a++) {
             r[a] += 0.5 * h * p[a] * wy[i];
             for (int b = 0; b < 3; b++)
@@ -477,8 +296,19 @@ double meas_amp(const double *t, const double *y, size_t n, double f)
     }
     free(wt);
     free(wy);
+    *why = MEAS_NONFINITE;
+    if (!finite)
+        return NAN;
+    /* the samples must tell the three functions apart: a sine sampled at
+     * its zeros, or three samples of a ramp, do not */
+    double ev[3], A[9];
+    memcpy(A, G, sizeof A);
+    *why = MEAS_SINGULAR;
+    if (LAPACKE_dsyev(LAPACK_ROW_MAJOR, 'N', 'U', 3, A, 3, ev) != 0 || !(ev[0] > 1e-9 * ev[2]))
+        return NAN;
     if (solve_spd(G, r, 3) != 0)
         return NAN;
+    *why = MEAS_OK;
     return hypot(r[1], r[2]);
 }
 
@@ -492,9 +322,23 @@ static const char usage_text[] =
     "  --argmax       time of the maximum --argmin          time of the minimum\n"
     "  --mean         time average        --rms             root mean square\n"
     "  --ptp          peak to peak        --period          mean spacing of maxima\n"
-    "  --freq         main frequency      --fft [N]         N largest components (5)\n"
+    "  --freq         main frequency      --fft [N]         N largest components (5, at most 32)\n"
     "  --amp F        amplitude at frequency F (whole periods)\n"
-    "  --cross LEVEL  first time the trace crosses LEVEL\n";
+    "  --cross LEVEL  first time the trace crosses LEVEL\n"
+    "\n"
+    "Between samples a trace is linear; --from/--to cut it there.\n"
+    "--freq and --fft fit a line plus sinusoids to the samples of the window by\n"
+    "least squares: each sinusoid is found at the largest peak of a Hann-windowed\n"
+    "spectrum, refined between bins and over +-1.5 bins, then all are fitted\n"
+    "together by Gauss-Newton.  For a line plus sinusoids the result is exact to\n"
+    "rounding (about 1e-12) over any window of 1.5 periods or more; a component\n"
+    "needs a whole period in the window and more than two samples per period on\n"
+    "average; components closer than 1.5/T Hz (T the window) are not told apart;\n"
+    "windows of more than 65536 samples are fitted on 65536 of them, evenly spread.\n"
+    "Amplitudes are peak values (an rms value times sqrt(2)).\n"
+    "--amp fits a constant plus a sinusoid of frequency F by least squares over the\n"
+    "whole periods of F that end at the window's end: exact for a sinusoid of F Hz\n"
+    "on a constant, and refused when the samples cannot resolve F.\n";
 
 static int usage(const char *fmt, const char *arg)
 {
@@ -575,8 +419,8 @@ int cmd_measure(int argc, char **argv)
                 char *e;
                 long v = strtol(argv[i + 1], &e, 10);
                 if (e != argv[i + 1] && !*e) {
-                    if (v < 1 || v > 1000)
-                        return usage("--fft N: N must be 1 to 1000, got '%s'", argv[i + 1]);
+                    if (v < 1 || v > MEAS_FFT_MAX)
+                        return usage("--fft N: N must be 1 to 32, got '%s'", argv[i + 1]);
                     nfft = (int)v;
                     i++;
                 }
@@ -647,10 +491,22 @@ int cmd_measure(int argc, char **argv)
     const char *why = NULL;
     if (strcmp(opt, "--at") == 0) {
         v = meas_at(wt, wy, wn, arg);
-        if (isnan(v)) {
+        if (!(arg >= wt[0] && arg <= wt[wn - 1])) {
             diag_err(&d, file, 0, 0, "trace '%s': time %g is outside %s [%g, %g]", name, arg,
                      isnan(t0) && isnan(t1) ? "the trace's span" : "the window", wt[0],
                      wt[wn - 1]);
+            goto done;
+        }
+        if (!isfinite(v)) {
+            /* the sample that makes it so: at or before T, else after */
+            long i = last_at_or_before(wt, wn, arg);
+            if (i < 0 || isfinite(wy[i]))
+                i++;
+            char bt[40], by[40];
+            trace_fmt_double(bt, sizeof bt, wt[i]);
+            trace_fmt_double(by, sizeof by, wy[i]);
+            diag_err(&d, file, 0, 0, "trace '%s' has no finite value at t = %g: the sample at "
+                     "t = %s is %s", name, arg, bt, by);
             goto done;
         }
     } else if (strcmp(opt, "--final") == 0) {
@@ -681,7 +537,22 @@ int cmd_measure(int argc, char **argv)
         v = meas_freq(wt, wy, wn);
         why = "has no oscillation in the window";
     } else if (strcmp(opt, "--amp") == 0) {
-        v = meas_amp(wt, wy, wn, arg);
+        MeasAmpInfo ai;
+        v = meas_amp(wt, wy, wn, arg, &ai);
+        if (ai.why == MEAS_ALIASED)
+            diag_err(&d, file, 0, 0, "--amp %s: trace '%s': %g Hz is beyond what its samples "
+                     "resolve: %zu samples in the last %g s (whole periods) resolve up to %g Hz, "
+                     "two per period", optarg_s, name, arg, ai.n, ai.span,
+                     (double)(ai.n - 1) / (2 * ai.span));
+        else if (ai.why == MEAS_SINGULAR)
+            diag_err(&d, file, 0, 0, "--amp %s: trace '%s': its %zu samples in the last %g s "
+                     "cannot tell a sinusoid of %g Hz from a constant (a singular fit)",
+                     optarg_s, name, ai.n, ai.span, arg);
+        else if (ai.why == MEAS_NONFINITE)
+            diag_err(&d, file, 0, 0, "--amp %s: trace '%s' is not finite everywhere in the last "
+                     "%g s (the whole periods of %g Hz)", optarg_s, name, ai.span, arg);
+        if (ai.why == MEAS_ALIASED || ai.why == MEAS_SINGULAR || ai.why == MEAS_NONFINITE)
+            goto done;
         why = "is shorter than one period of that frequency in the window";
     } else if (strcmp(opt, "--cross") == 0) {
         v = meas_cross(wt, wy, wn, arg);

@@ -35,19 +35,33 @@ double meas_period(const double *t, const double *y, size_t n);
  * (interpolated; a jump across it counts at the jump).  NAN if never. */
 double meas_cross(const double *t, const double *y, size_t n, double level);
 
-/* Spectrum of a time-uniform resampling (least-squares line removed, Hann
- * window, FFTW): up to k components, largest first, each frequency refined
- * by interpolation between bins and each amplitude (peak, not rms) fitted by
- * least squares at the refined frequencies.  Returns how many were found
- * (0 when the trace is too short or has no oscillation), or -1 when out of
- * memory. */
+/* The main frequencies of a trace: a least-squares fit of a line plus
+ * sinusoids to the samples, the sinusoids found one at a time from the
+ * largest peaks of a Hann-windowed spectrum and refined by Gauss-Newton
+ * (meas_fit.c).  Exact, to rounding, for a line plus sinusoids over 1.5 or
+ * more periods of each; components less than about 1.5 bins (1.5 / T Hz)
+ * apart are not told apart.  Up to k (at most MEAS_FFT_MAX) components,
+ * largest amplitude (peak, not rms) first; a component needs a whole period
+ * in the window and more than two samples per period on average.  Returns
+ * how many were found (0 when the trace is too short, has non-finite values
+ * or no oscillation), or -1 when out of memory. */
+#define MEAS_FFT_MAX 32
 int    meas_fft(const double *t, const double *y, size_t n, int k, double *freq, double *amp);
-/* Frequency of the largest non-DC component, NAN if none. */
+/* Frequency of the largest component, NAN if none. */
 double meas_freq(const double *t, const double *y, size_t n);
 /* Amplitude (peak) of the component at frequency f: least-squares fit of
  * c + a cos + b sin over the whole periods of f that end at the trace's end.
- * NAN when the trace is shorter than one period. */
-double meas_amp(const double *t, const double *y, size_t n, double f);
+ * NAN, with the reason in info->why (info may be NULL), when the trace is shorter than
+ * one period, has fewer than two samples per period of f on average there,
+ * has non-finite values there, or its samples cannot tell the three
+ * functions apart (a singular fit). */
+typedef enum { MEAS_OK, MEAS_SHORT, MEAS_ALIASED, MEAS_NONFINITE, MEAS_SINGULAR } MeasWhy;
+typedef struct MeasAmpInfo {
+    MeasWhy why;
+    size_t  n;           /* samples in the whole periods fitted */
+    double  span;        /* their time span [s] */
+} MeasAmpInfo;
+double meas_amp(const double *t, const double *y, size_t n, double f, MeasAmpInfo *info);
 
 /* flange measure CSV TRACE OPTION...; argv[0] is the first argument after
  * the command name.  Exit codes: 0 done, 1 data error, 2 usage error. */

@@ -164,9 +164,9 @@ static void test_spectrum(void)
     double *t2 = linspace(0, 0.24, n2), *y2 = malloc(n2 * sizeof *y2);
     for (size_t i = 0; i < n2; i++)
         y2[i] = 1.7 * sin(2 * M_PI * 50 * t2[i] + 1) + 0.3 * sin(2 * M_PI * 150 * t2[i]) + 0.5;
-    CHECK_REL(meas_amp(t2, y2, n2, 50), 1.7, 1e-4);
-    CHECK_REL(meas_amp(t2, y2, n2, 150), 0.3, 1e-4);
-    CHECK(isnan(meas_amp(t2, y2, n2, 2)));    /* window shorter than a period */
+    CHECK_REL(meas_amp(t2, y2, n2, 50, NULL), 1.7, 1e-4);
+    CHECK_REL(meas_amp(t2, y2, n2, 150, NULL), 0.3, 1e-4);
+    CHECK(isnan(meas_amp(t2, y2, n2, 2, NULL)));    /* window shorter than a period */
     free(t2);
     free(y2);
     /* rms of a sine over whole periods: A / sqrt(2), less the piecewise-linear
@@ -182,6 +182,62 @@ static void test_spectrum(void)
     CHECK(isnan(meas_freq(t, y, n)));
     free(t);
     free(y);
+}
+
+/* A sine of f Hz and amplitude A (phase 0.3) over `periods` periods, plus a
+ * ramp of slope `ramp` /s and a 10 kHz ripple of amplitude `rip`, sampled
+ * at fs; with jitter != 0 the sample times are uneven (by up to 40 % of a
+ * step). */
+static size_t test_sig(double f, double A, double periods, double ramp, double rip, double fs,
+                       int jitter, double **tt, double **yy)
+{
+    double T = periods / f;
+    size_t n = (size_t)ceil(T * fs) + 1;
+    double *t = malloc(n * sizeof *t), *y = malloc(n * sizeof *y);
+    unsigned long long r = 42;
+    for (size_t i = 0; i < n; i++) {
+        r = r * 6364136223846793005ull + 1442695040888963407ull;
+        double u = jitter && i > 0 && i + 1 < n ? 0.8 * ((double)(r >> 11) * 0x1p-53 - 0.5) : 0;
+        t[i] = 0.01 + T * ((double)i + u) / (double)(n - 1);
+        y[i] = A * sin(2 * M_PI * f * t[i] + 0.3) + 0.2 + ramp * t[i] +
+               rip * sin(2 * M_PI * 1e4 * t[i] + 1.1);
+    }
+    *tt = t;
+    *yy = y;
+    return n;
+}
+
+/* Frequency and amplitude over short windows (issue 9: 2 periods gave 44.30
+ * Hz and 0.742): exact for a sine, a sine on a ramp, a sine with ripple. */
+static void test_short_windows(void)
+{
+    static const double periods[] = { 1.5, 2, 4, 40 };
+    for (int p = 0; p < 4; p++) {
+        for (int kind = 0; kind < 4; kind++) {
+            double *t, *y;
+            double ramp = kind == 1 ? 30 : 0, rip = kind == 2 ? 0.05 : 0;
+            double fs = kind == 2 ? 2e5 : 2e4;
+            size_t n = test_sig(50, 1, periods[p], ramp, rip, fs, kind == 3, &t, &y);
+            double f[3] = { 0 }, a[3] = { 0 };
+            int got = meas_fft(t, y, n, kind == 2 ? 2 : 1, f, a);
+            double fr = meas_freq(t, y, n);
+            if (kind == 2) {
+                CHECK(got == 2);
+                CHECK_REL(f[1], 1e4, 1e-9);
+                CHECK_REL(a[1], 0.05, 1e-9);
+            } else {
+                CHECK(got == 1);
+            }
+            CHECK_REL(f[0], 50, 1e-9);
+            CHECK_REL(a[0], 1, 1e-9);
+            CHECK_REL(fr, 50, 1e-9);
+            if (fabs(f[0] - 50) > 5e-8 || fabs(a[0] - 1) > 1e-9)
+                fprintf(stderr, "  (%g periods, signal %d: %.12g Hz, %.12g)\n", periods[p], kind,
+                        f[0], a[0]);
+            free(t);
+            free(y);
+        }
+    }
 }
 
 /*---- The command ----*/
@@ -308,6 +364,34 @@ static void test_cli(void)
     r = run(3, (const char *[]){ csv, "Motor speed [rad/s]", "--period" });
     CHECK(r.rc == 1);
     CHECK_HAS(r.err, "fewer than two maxima");
+    /* --amp beyond what 1 ms samples resolve (500 Hz) */
+    r = run(4, (const char *[]){ csv, "Currents:ia", "--amp", "5000" });
+    CHECK(r.rc == 1);
+    CHECK_HAS(r.err, "--amp 5000: trace 'Currents:ia': 5000 Hz is beyond what its samples "
+                     "resolve: 1001 samples in the last 1 s (whole periods) resolve up to 500 Hz");
+    /* three samples of a ramp: a sinusoid of 0.5 Hz is zero at every one (singular), one
+     * of 1 Hz unresolved (this gave 4e15) */
+    f = fopen(csv, "w");
+    fputs("time,a,b\n0,0,1\n1,1,nan\n2,2,3\n", f);
+    fclose(f);
+    r = run(4, (const char *[]){ csv, "a", "--amp", "0.5" });
+    CHECK(r.rc == 1);
+    CHECK_HAS(r.err, "its 3 samples in the last 2 s cannot tell a sinusoid of 0.5 Hz from a "
+                     "constant (a singular fit)");
+    r = run(4, (const char *[]){ csv, "a", "--amp", "1" });
+    CHECK(r.rc == 1);
+    CHECK_HAS(r.err, "1 Hz is beyond what its samples resolve");
+    r = run(4, (const char *[]){ csv, "b", "--amp", "0.5" });
+    CHECK(r.rc == 1);
+    CHECK_HAS(r.err, "is not finite everywhere in the last");
+    /* --at next to a non-finite sample says so; at a finite sample it is that value */
+    r = run(4, (const char *[]){ csv, "b", "--at", "0.5" });
+    CHECK(r.rc == 1);
+    CHECK_HAS(r.err, "trace 'b' has no finite value at t = 0.5: the sample at t = 1 is nan");
+    r = run(4, (const char *[]){ csv, "b", "--at", "1.5" });
+    CHECK_HAS(r.err, "the sample at t = 1 is nan");
+    r = run(4, (const char *[]){ csv, "b", "--at", "2" });
+    CHECK(r.rc == 0 && strcmp(r.out, "3\n") == 0);
     /* a damaged file: the position of the bad field */
     f = fopen(csv, "w");
     fputs("time,a\n0,1\n0.5,x1\n", f);
@@ -326,6 +410,7 @@ int main(void)
     test_cross();
     test_period();
     test_spectrum();
+    test_short_windows();
     test_cli();
     return MT_DONE();
 }
