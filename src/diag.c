@@ -6,6 +6,11 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* The list whose last message was a warning left unprinted: its hints are
+ * not printed either.  (A pointer here rather than a field, so that every
+ * initialiser of DiagList stays as it is.) */
+static const DiagList *muted;
+
 static void emit(DiagList *d, const char *kind, const char *file, int line,
                  int col, const char *fmt, va_list ap)
 {
@@ -29,12 +34,15 @@ void diag_err(DiagList *d, const char *file, int line, int col, const char *fmt,
     va_end(ap);
     if (d)
         d->n_err++;
+    if (muted == d)
+        muted = NULL;
 }
 
 void diag_warn(DiagList *d, const char *file, int line, int col, const char *fmt, ...)
 {
     if (d)
         d->n_warn++;
+    muted = d && d->quiet_warn ? d : muted == d ? NULL : muted;
     if (d && d->quiet_warn)
         return;
     va_list ap;
@@ -45,6 +53,8 @@ void diag_warn(DiagList *d, const char *file, int line, int col, const char *fmt
 
 void diag_hint(DiagList *d, const char *fmt, ...)
 {
+    if (d && d == muted)
+        return;
     FILE *f = d && d->out ? d->out : stderr;
     va_list ap;
     va_start(ap, fmt);

@@ -11,7 +11,7 @@
 typedef struct DiagList {
     FILE *out;          /* NULL means stderr */
     int   n_err, n_warn;
-    int   quiet_warn;   /* 1: count warnings but do not print them */
+    int   quiet_warn;   /* 1: count warnings but do not print them (nor their hints) */
 } DiagList;
 
 /* file may be NULL; line/col 0 leave the position out. */
@@ -19,7 +19,8 @@ void diag_err(DiagList *d, const char *file, int line, int col,
               const char *fmt, ...) __attribute__((format(printf, 5, 6)));
 void diag_warn(DiagList *d, const char *file, int line, int col,
                const char *fmt, ...) __attribute__((format(printf, 5, 6)));
-/* A "  hint: ..." line after the last message. */
+/* A "  hint: ..." line after the last message (none when that message was
+ * a warning left unprinted). */
 void diag_hint(DiagList *d, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
 /* printf arguments for a "%s%s%s" in a message: " (did you mean 'X'?)" when

@@ -242,12 +242,12 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
                 rep_seterr(err, errlen, "%s:%d: unexpected 'contains' line", file, line);
                 return -1;
             }
-            if (!data) {
-                ScopeRec *r = &h->scope[n_contains];
-                r->n = (size_t)strtoull(v, NULL, 10);
-                r->path = get_value(colon + 1 + (colon[1] == ' '), le);
+            /* the head's word on each scope, checked against its section */
+            ScopeRec *r = &h->scope[n_contains];
+            r->n = (size_t)strtoull(v, NULL, 10);
+            r->path = get_value(colon + 1 + (colon[1] == ' '), le);
+            if (!data)
                 h->n_scope = n_contains + 1;
-            }
             n_contains++;
         } else if (key_is(p, le, "scope", &v)) {
             if (!data)
@@ -258,7 +258,15 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
             }
             sc = &h->scope[++cur];
             h->n_scope = cur + 1;
-            sc->path = get_value(v, le);
+            char *path = get_value(v, le);
+            if (cur >= n_contains || !path || !sc->path || strcmp(path, sc->path) != 0) {
+                rep_seterr(err, errlen, "%s:%d: scope '%s' is not the scope the head lists "
+                           "there ('%s'; a damaged file?)", file, line, path ? path : "?",
+                           cur < n_contains && sc->path ? sc->path : "none");
+                free(path);
+                return -1;
+            }
+            free(path);
         } else if (sc && key_is(p, le, "stem", &v)) {
             free(sc->stem);
             sc->stem = get_value(v, le);
@@ -292,9 +300,9 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
             if (trace_csv_parse(next, (size_t)(end - next), file, line + 1, &csv, &used, err,
                                 errlen) != 0)
                 return -1;
-            if (csv.n != rows) {
+            if (csv.n != rows || rows != sc->n) {
                 rep_seterr(err, errlen, "%s:%d: %zu rows of data, %zu declared (a damaged file?)",
-                       file, line, csv.n, rows);
+                       file, line, csv.n, rows != sc->n ? sc->n : rows);
                 trace_free(&csv);
                 return -1;
             }
@@ -343,7 +351,7 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
     }
     if (!h->created)
         h->created = strdup("?");
-    if (declared < 0 || (data && cur + 1 != declared)) {
+    if (declared < 0 || n_contains != declared || (data && cur + 1 != declared)) {
         rep_seterr(err, errlen, "%s: %d of %d scope sections (a damaged file?)", file, cur + 1,
                declared);
         return -1;
@@ -359,6 +367,64 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
 static int by_label(const void *a, const void *b)
 {
     return strverscmp(((const HeldSet *)a)->label, ((const HeldSet *)b)->label);
+}
+
+/* The label a file name stands for: %XX decoded, ".hold" taken off. */
+static char *label_of_file(const char *name)
+{
+    size_t n = strlen(name);
+    char *out = malloc(n + 1), *o = out;
+    if (!out)
+        return NULL;
+    if (n > 5 && strcmp(name + n - 5, ".hold") == 0)
+        n -= 5;
+    for (size_t i = 0; i < n; i++) {
+        unsigned hex;
+        if (name[i] == '%' && i + 2 < n + 1 && sscanf(name + i + 1, "%2x", &hex) == 1) {
+            *o++ = (char)hex;
+            i += 2;
+        } else {
+            *o++ = name[i];
+        }
+    }
+    *o = 0;
+    return out;
+}
+
+/* Is h in the file its label names? */
+static int canonical(const char *dir, const HeldSet *h)
+{
+    char *p = hold_path(dir, h->label);
+    int yes = p && strcmp(p, h->file) == 0;
+    free(p);
+    return yes;
+}
+
+/* Of sets with equal labels (adjacent after sorting) keep the one in the
+ * file its label names, or the first; warn about the others. */
+static int drop_duplicates(const char *dir, HeldSet *hs, int cnt, DiagList *d)
+{
+    int w = 0;
+    for (int i = 0; i < cnt;) {
+        int j = i + 1;
+        while (j < cnt && strcmp(hs[j].label, hs[i].label) == 0)
+            j++;
+        int keep = i;
+        for (int k = i; k < j; k++)
+            if (canonical(dir, &hs[k]))
+                keep = k;
+        for (int k = i; k < j; k++) {
+            if (k == keep)
+                continue;
+            diag_warn(d, hs[k].file, 0, 0, "held set '%s' is also in '%s'; this copy is left "
+                      "out", hs[k].label, hs[keep].file);
+            diag_hint(d, "remove one of the two files");
+            held_free1(&hs[k]);
+        }
+        hs[w++] = hs[keep];
+        i = j;
+    }
+    return w;
 }
 
 int holds_load(const char *dir, int data, const char *skip, HeldSet **sets, int *n,
@@ -381,82 +447,130 @@ int holds_load(const char *dir, int data, const char *skip, HeldSet **sets, int 
         return -1;
     }
     HeldSet *hs = NULL;
-    int cnt = 0, cap = 0;
+    int cnt = 0, cap = 0, rc = 0;
     struct dirent *de;
     while ((de = readdir(dp)) != NULL) {
         size_t nl = strlen(de->d_name);
         if (de->d_name[0] == '.' || nl <= 5 || strcmp(de->d_name + nl - 5, ".hold") != 0)
             continue;
         size_t pl = strlen(hdir) + nl + 2;
-        char *path = malloc(pl);
-        if (!path)
+        char *path = malloc(pl), *named = label_of_file(de->d_name);
+        HeldSet *h2 = cnt < cap ? hs : realloc(hs, (size_t)(cap = cap ? 2 * cap : 8) * sizeof *h2);
+        if (!path || !named || !h2) {
+            free(path);
+            free(named);
+            diag_err(d, dir, 0, 0, "out of memory reading the held sets");
+            rc = -1;
             break;
+        }
+        hs = h2;
         snprintf(path, pl, "%s/%s", hdir, de->d_name);
         size_t len = 0;
-        char rerr[512];
-        char *text = rep_read_file(path, &len, rerr, sizeof rerr);
-        if (!text) {
-            rep_report(d, 1, rerr);
-            diag_hint(d, "the set is left out; remove it from '%s'", hdir);
-            free(path);
-            continue;
-        }
-        if (cnt == cap) {
-            HeldSet *h2 = realloc(hs, (size_t)(cap = cap ? 2 * cap : 8) * sizeof *h2);
-            if (!h2) {
-                free(text);
-                free(path);
-                break;
-            }
-            hs = h2;
-        }
         char err[512];
+        char *text = rep_read_file(path, &len, err, sizeof err);
         HeldSet h;
-        if (parse_held(path, text, len, data, &h, err, sizeof err) != 0) {
+        memset(&h, 0, sizeof h);
+        if (!text || parse_held(path, text, len, data != HOLDS_HEAD, &h, err, sizeof err) != 0) {
             rep_report(d, 1, err);
-            diag_hint(d, "the set is left out; `flange holds %s --drop LABEL` removes it", dir);
+            diag_hint(d, "the set is left out; `flange holds %s --drop '%s'` removes it", dir,
+                      named);
             held_free1(&h);
         } else if (skip && strcmp(h.label, skip) == 0) {
             held_free1(&h);
         } else {
+            for (int k = 0; data == HOLDS_CHECK && k < h.n_scope; k++) {
+                ScopeRec *r = &h.scope[k];          /* checked: only the counts stay */
+                size_t rows = r->n;
+                char *p = r->path;
+                r->path = NULL;
+                trace_free(r);
+                r->path = p;
+                r->n = rows;
+            }
             hs[cnt++] = h;
         }
         free(text);
         free(path);
+        free(named);
     }
     closedir(dp);
     free(hdir);
-    if (cnt > 1)
+    if (cnt > 1) {
         qsort(hs, (size_t)cnt, sizeof *hs, by_label);
+        cnt = drop_duplicates(dir, hs, cnt, d);
+    }
+    if (rc != 0) {
+        holds_free(hs, cnt);
+        return -1;
+    }
     *sets = hs;
     *n = cnt;
     return 0;
 }
 
+/* Does the held file at path hold `label` (by its head)?  A file that
+ * cannot be read counts by its name alone. */
+static int holds_label(const char *path, const char *name, const char *label)
+{
+    size_t len;
+    char *text = rep_read_file(path, &len, NULL, 0);
+    HeldSet h;
+    memset(&h, 0, sizeof h);
+    int yes;
+    if (text && parse_held(path, text, len, 0, &h, NULL, 0) == 0) {
+        yes = strcmp(h.label, label) == 0;
+    } else {
+        char *named = label_of_file(name);
+        yes = named && strcmp(named, label) == 0;
+        free(named);
+    }
+    held_free1(&h);
+    free(text);
+    return yes;
+}
+
 int holds_drop(const char *dir, const char *label, char *err, size_t errlen)
 {
-    char *path = hold_path(dir, label);
-    if (!path) {
+    size_t n = strlen(dir) + 8;
+    char *hd = malloc(n);
+    if (!hd) {
         rep_seterr(err, errlen, "%s: out of memory", dir);
         return -1;
     }
-    int rc = unlink(path);
-    if (rc != 0) {
-        if (errno == ENOENT)
-            rep_seterr(err, errlen, "%s: no held set '%s'", dir, label);
-        else
-            rep_seterr(err, errlen, "%s: cannot remove: %s", path, strerror(errno));
-    } else {
-        size_t n = strlen(dir) + 8;
-        char *hd = malloc(n);
-        if (hd) {
-            snprintf(hd, n, "%s/holds", dir);
-            rmdir(hd);                       /* only when it is now empty */
-            free(hd);
+    snprintf(hd, n, "%s/holds", dir);
+    DIR *dp = opendir(hd);
+    int removed = 0, rc = 0;
+    struct dirent *de;
+    /* every file of that label: the one its name says, and copies */
+    while (dp && (de = readdir(dp)) != NULL) {
+        size_t nl = strlen(de->d_name);
+        if (de->d_name[0] == '.' || nl <= 5 || strcmp(de->d_name + nl - 5, ".hold") != 0)
+            continue;
+        size_t pl = n + nl + 2;
+        char *path = malloc(pl);
+        if (!path)
+            break;
+        snprintf(path, pl, "%s/%s", hd, de->d_name);
+        if (holds_label(path, de->d_name, label)) {
+            if (unlink(path) == 0) {
+                removed++;
+            } else {
+                rep_seterr(err, errlen, "%s: cannot remove: %s", path, strerror(errno));
+                rc = -1;
+            }
         }
+        free(path);
     }
-    free(path);
-    return rc == 0 ? 0 : -1;
+    if (dp)
+        closedir(dp);
+    if (removed)
+        rmdir(hd);                           /* only when it is now empty */
+    free(hd);
+    if (rc == 0 && removed == 0) {
+        rep_seterr(err, errlen, "%s: no held set '%s'", dir, label);
+        rc = -1;
+    }
+    return rc;
 }
 
 int holds_clear(const char *dir, int *count, char *err, size_t errlen)
@@ -562,14 +676,17 @@ int holds_report_stale(const HeldSet *sets, int n, const ScopeRec *cur, int n_cu
 /*---- flange holds ----*/
 
 static const char holds_usage[] =
-    "usage: flange holds DIR [--drop LABEL | --clear]\n"
+    "usage: flange holds DIR [-q] [--drop LABEL | --clear]\n"
     "  lists the held sets of output folder DIR (label, creation time, scopes and\n"
-    "  their sample counts); --drop removes one, --clear removes all\n";
+    "  their sample counts), each read whole and checked: a damaged set (cut short,\n"
+    "  altered) or a second copy of a label is reported and left out, and the exit\n"
+    "  code is then 1.  --drop removes every file of that label, --clear removes all.\n"
+    "  -q, --quiet   no warnings or hints (the exit code still tells)\n";
 
 int cmd_holds(int argc, char **argv)
 {
     const char *dir = NULL, *drop = NULL;
-    int clear = 0;
+    int clear = 0, quiet = 0;
     for (int i = 0; i < argc; i++) {
         if (strcmp(argv[i], "-h") == 0 || strcmp(argv[i], "--help") == 0) {
             fputs(holds_usage, stdout);
@@ -582,7 +699,9 @@ int cmd_holds(int argc, char **argv)
             drop = argv[++i];
         } else if (strcmp(argv[i], "--clear") == 0) {
             clear = 1;
-        } else if (argv[i][0] == '-' && argv[i][1] == '-') {
+        } else if (strcmp(argv[i], "-q") == 0 || strcmp(argv[i], "--quiet") == 0) {
+            quiet = 1;
+        } else if (argv[i][0] == '-' && argv[i][1]) {
             fprintf(stderr, "flange holds: error: unknown option '%s'\n%s", argv[i], holds_usage);
             return 2;
         } else if (!dir) {
@@ -605,7 +724,7 @@ int cmd_holds(int argc, char **argv)
                 st_rc != 0 ? strerror(errno) : "not a directory");
         return 1;
     }
-    DiagList d = { 0 };
+    DiagList d = { .quiet_warn = quiet };
     char err[512];
     if (clear) {
         int n = 0;
@@ -624,7 +743,8 @@ int cmd_holds(int argc, char **argv)
         rep_report(&d, 0, err);
         HeldSet *hs;
         int n;
-        if (holds_load(dir, 0, NULL, &hs, &n, &d) == 0) {
+        DiagList dq = { .quiet_warn = 1 };       /* only the labels, for the hint */
+        if (holds_load(dir, HOLDS_HEAD, NULL, &hs, &n, &dq) == 0) {
             const char **lab = malloc((size_t)(n + 1) * sizeof *lab);
             for (int k = 0; lab && k < n; k++)
                 lab[k] = hs[k].label;
@@ -642,7 +762,7 @@ int cmd_holds(int argc, char **argv)
     }
     HeldSet *hs;
     int n;
-    if (holds_load(dir, 0, NULL, &hs, &n, &d) != 0)
+    if (holds_load(dir, HOLDS_CHECK, NULL, &hs, &n, &d) != 0)
         return 1;
     if (n == 0)
         printf("%s: no held sets\n", dir);
@@ -653,5 +773,5 @@ int cmd_holds(int argc, char **argv)
             printf("    %-40s %10zu samples\n", hs[k].scope[j].path, hs[k].scope[j].n);
     }
     holds_free(hs, n);
-    return 0;
+    return d.n_warn ? 1 : 0;
 }

@@ -28,14 +28,19 @@ int  holds_check_label(const char *label, char *err, size_t errlen);
 int  holds_save(const char *dir, const char *label, const ScopeRec *s, int n,
                 char *err, size_t errlen);
 /* The held sets of dir, in natural order of their labels ("Run 2" before
- * "Run 10"), without the one labelled `skip` (may be NULL).  With data = 0
- * only labels, creation times, scope paths and sample counts are read.  A
- * damaged file is reported to d as a warning and left out.  0, or -1 when dir
+ * "Run 10"), without the one labelled `skip` (may be NULL).  HOLDS_HEAD
+ * reads only labels, creation times, scope paths and sample counts;
+ * HOLDS_DATA everything; HOLDS_CHECK reads and checks everything but keeps
+ * only what HOLDS_HEAD does.  A damaged file (cut short, altered, not a
+ * regular file) is reported to d as a warning and left out, and so is every
+ * copy of a label but the one in the file its label names.  0, or -1 when dir
  * cannot be read (reported). */
+enum { HOLDS_HEAD, HOLDS_DATA, HOLDS_CHECK };
 int  holds_load(const char *dir, int data, const char *skip, HeldSet **sets, int *n,
                 DiagList *d);
 void holds_free(HeldSet *sets, int n);
-/* Remove one held set; -1 with err when there is none of that label. */
+/* Remove the held set of that label (every file holding it); -1 with err
+ * when there is none. */
 int  holds_drop(const char *dir, const char *label, char *err, size_t errlen);
 /* Remove every held set; *count (may be NULL) gets how many.  0 or -1. */
 int  holds_clear(const char *dir, int *count, char *err, size_t errlen);

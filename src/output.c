@@ -269,7 +269,7 @@ int out_write(const ScopeRec *s, int n, const char *dir, const OutOpts *o, DiagL
         return 0;
     HeldSet *hs = NULL;
     int nh = 0;
-    if (holds_load(dir, 1, o->hold, &hs, &nh, d) != 0)
+    if (holds_load(dir, HOLDS_DATA, o->hold, &hs, &nh, d) != 0)
         return -1;
     holds_report_stale(hs, nh, s, n, d);
     rnd_scope_png_fn draw = NULL;

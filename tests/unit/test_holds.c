@@ -309,7 +309,7 @@ static void test_holds(void)
     CHECK(n == 3);
     CHECK_HAS(msg + before, "broken.hold:9: warning: 1 rows of data, 3 declared (a damaged "
                             "file?)");
-    CHECK_HAS(msg + before, "--drop LABEL` removes it");
+    CHECK_HAS(msg + before, "--drop 'broken'` removes it");
     holds_free(h, n);
     CHECK(holds_drop(tmp, "broken", err, sizeof err) == 0);
 
@@ -465,6 +465,131 @@ static void test_cmd_holds(void)
     trace_free(&s);
 }
 
+/* cmd_holds with stdout and stderr captured; its exit code. */
+static int holds_run(int argc, char **argv, char *out, char *err, size_t n)
+{
+    char on[] = "/tmp/th_outXXXXXX", en[] = "/tmp/th_errXXXXXX";
+    int so = capture_begin(on);
+    fflush(stderr);
+    int fe = mkstemp(en), se = dup(2);
+    dup2(fe, 2);
+    close(fe);
+    int rc = cmd_holds(argc, argv);
+    fflush(stderr);
+    dup2(se, 2);
+    close(se);
+    capture_end(so, on, out, n);
+    FILE *f = fopen(en, "r");
+    size_t k = f ? fread(err, 1, n - 1, f) : 0;
+    err[k] = 0;
+    if (f)
+        fclose(f);
+    unlink(en);
+    return rc;
+}
+
+/* Cut the last `lines` lines off a file. */
+static void cut_lines(const char *rel, int lines)
+{
+    char p[256], text[1 << 15];
+    path(p, sizeof p, rel);
+    FILE *f = fopen(p, "r");
+    size_t len = f ? fread(text, 1, sizeof text, f) : 0;
+    if (f)
+        fclose(f);
+    long keep = (long)len - 1;
+    for (int k = 0; k < lines && keep > 0; keep--)
+        k += text[keep - 1] == '\n';
+    CHECK(len > 0 && truncate(p, keep + 1) == 0);
+}
+
+/* `flange holds` lists only what it has read whole and checked (issue 9: a
+ * truncated set and a duplicate were listed as healthy); -q is quiet. */
+static void test_holds_checked(void)
+{
+    ScopeRec s[2];
+    make_scope(&s[0], "Scope", 40, 1);
+    make_scope(&s[1], "Drive/Currents", 25, 2);
+    char dir[256], err[512], out[4096], msg[4096];
+    path(dir, sizeof dir, "chk");
+    CHECK(holds_save(dir, "Run 1", s, 2, err, sizeof err) == 0);
+    CHECK(holds_save(dir, "Run 2", s, 2, err, sizeof err) == 0);
+    CHECK(holds_save(dir, "Run 3", s, 1, err, sizeof err) == 0);
+    CHECK(holds_run(1, (char *[]){ dir }, out, msg, sizeof out) == 0);
+    CHECK(msg[0] == 0);
+    /* cut short in the last data section: the head still says 25 rows */
+    cut_lines("chk/holds/Run 2.hold", 3);
+    /* an altered number */
+    char p[256];
+    path(p, sizeof p, "chk/holds/Run 3.hold");
+    FILE *f = fopen(p, "r+");
+    CHECK(f && fseek(f, -8, SEEK_END) == 0 && fputc('x', f) != EOF);
+    if (f)
+        fclose(f);
+    /* a copy of Run 1 under another name */
+    char cmd[600];
+    snprintf(cmd, sizeof cmd, "cp '%s/holds/Run 1.hold' '%s/holds/Run 1 (copy).hold'", dir, dir);
+    CHECK(system(cmd) == 0);
+    int rc = holds_run(1, (char *[]){ dir }, out, msg, sizeof out);
+    CHECK(rc == 1);
+    CHECK_HAS(msg, "Run 2.hold:");
+    CHECK_HAS(msg, "rows of data, 25 declared (a damaged file?)");
+    CHECK_HAS(msg, "Run 3.hold:");
+    CHECK_HAS(msg, "not a number");
+    CHECK_HAS(msg, "--drop 'Run 3'` removes it");
+    CHECK_HAS(msg, "Run 1 (copy).hold: warning: held set 'Run 1' is also in");
+    CHECK_HAS(out, "Run 1   (created ");
+    CHECK(strstr(out, "Run 2") == NULL && strstr(out, "Run 3") == NULL);
+    CHECK(strstr(strstr(out, "Run 1") + 1, "Run 1   (") == NULL);     /* listed once */
+    /* quiet: no warnings and no hints; the exit code still tells */
+    rc = holds_run(2, (char *[]){ dir, "-q" }, out, msg, sizeof out);
+    CHECK(rc == 1 && msg[0] == 0);
+    CHECK_HAS(out, "Run 1   (created ");
+    /* the same in a run's picture path: held sets loaded with -q print nothing */
+    DiagList d = { .quiet_warn = 1 };
+    char *mb = NULL;
+    size_t ml = 0;
+    d.out = open_memstream(&mb, &ml);
+    HeldSet *h;
+    int n;
+    CHECK(holds_load(dir, HOLDS_DATA, NULL, &h, &n, &d) == 0);
+    fflush(d.out);
+    CHECK(n == 1 && d.n_warn == 3 && ml == 0);
+    holds_free(h, n);
+    fclose(d.out);
+    free(mb);
+    /* --drop removes every copy of the label, and a damaged file by its name */
+    rc = holds_run(3, (char *[]){ dir, "--drop", "Run 1" }, out, msg, sizeof out);
+    CHECK(rc == 0);
+    CHECK(!exists("chk/holds/Run 1.hold") && !exists("chk/holds/Run 1 (copy).hold"));
+    CHECK(holds_run(3, (char *[]){ dir, "--drop", "Run 3" }, out, msg, sizeof out) == 0);
+    CHECK(!exists("chk/holds/Run 3.hold"));
+    /* the head disagreeing with a section */
+    CHECK(holds_save(dir, "Run 4", s, 2, err, sizeof err) == 0);
+    path(p, sizeof p, "chk/holds/Run 4.hold");
+    f = fopen(p, "r+");
+    char text[8192];
+    size_t len = f ? fread(text, 1, sizeof text - 1, f) : 0;
+    text[len] = 0;
+    char *c = strstr(text, "contains: 40: Scope");
+    CHECK(c != NULL);
+    if (f && c) {
+        c[10] = '3';                                  /* "contains: 30: Scope" */
+        rewind(f);
+        fwrite(text, 1, len, f);
+    }
+    if (f)
+        fclose(f);
+    rc = holds_run(1, (char *[]){ dir }, out, msg, sizeof out);
+    CHECK(rc == 1);
+    CHECK_HAS(msg, "Run 4.hold:");
+    CHECK_HAS(msg, "40 rows of data, 30 declared");
+    /* a second unknown option style is a usage error */
+    CHECK(holds_run(2, (char *[]){ dir, "-x" }, out, msg, sizeof out) == 2);
+    trace_free(&s[0]);
+    trace_free(&s[1]);
+}
+
 int main(void)
 {
     snprintf(tmp, sizeof tmp, "/tmp/test_holds_XXXXXX");
@@ -477,6 +602,7 @@ int main(void)
     test_holds();
     test_out_write();
     test_cmd_holds();
+    test_holds_checked();
     char cmd[128];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmp);
     if (system(cmd) != 0)
