@@ -55,7 +55,7 @@ expect 1 "FIFO as CSV" -- timeout 20 $F measure "$T/fifo.csv" a --max; has "FIFO
 mkdir -p "$T/ff/holds"; mkfifo "$T/ff/holds/Run 9.hold"
 expect 0 "FIFO in holds/: the run goes on" -- timeout 20 $F run models/examples/first_order.json -o "$T/ff" --no-png --cursor 1
 has "FIFO in holds/" "Run 9.hold: warning: not a regular file (a FIFO)"
-expect 0 "FIFO in holds/: listing" -- timeout 20 $F holds "$T/ff"; has "FIFO in holds/: listing" "not a regular file (a FIFO)"
+expect 1 "FIFO in holds/: listing (a damaged set: exit 1)" -- timeout 20 $F holds "$T/ff"; has "FIFO in holds/: listing" "not a regular file (a FIFO)"
 
 echo "cli_harden: $pass passed, $fail failed"
 [ "$fail" = 0 ]
