@@ -4,9 +4,12 @@
  * Layout is computed here in pixels; traces, grid and boxes are drawn with
  * OpenGL as triangles (4x MSAA framebuffer object, resolved with
  * glBlitFramebuffer, read back with glReadPixels); text is blended into the
- * read-back image (text.c).  Long traces are reduced per pixel column to a
- * point or to a vertical stroke over the column's range, so no extreme is
- * lost however many samples there are.
+ * read-back image (text.c).  Every two consecutive samples are joined
+ * (equal times: a vertical jump).  Long traces are reduced per pixel column
+ * to the column's first, smallest, largest and last sample, so no extreme is
+ * lost however many samples there are, and steep edges stay slanted lines,
+ * antialiased like the rest.  Legends go where no trace is, or beside the
+ * plot when every place inside is taken; their boxes are semi-transparent.
  * SPDX-License-Identifier: MIT */
 #include <GL/gl.h>
 #include <GL/glext.h>
@@ -28,6 +31,7 @@ enum {
     PX_TITLE = 15, PX_LABEL = 13, PX_TICK = 12, PX_BOX = 12,
     ROW = 17,                              /* legend / cursor box row height     */
     MIN_PLOT_H = 40, MIN_PLOT_W = 120,
+    BOX_ALPHA = 204,                       /* legend and cursor boxes: 80 % white */
 };
 
 static const unsigned char PALETTE[][3] = {
@@ -241,7 +245,9 @@ void rnd_layout_free(RLayout *L)
     }
 }
 
-static int layout(const RScope *sc, RFont *f, RLayout *L, char *err, size_t errlen)
+/* extra_right: px kept free right of the plots (for legends beside them). */
+static int layout(const RScope *sc, RFont *f, RLayout *L, int extra_right, char *err,
+                  size_t errlen)
 {
     memset(L, 0, sizeof *L);
     int np = sc->n_plots;
@@ -343,7 +349,7 @@ static int layout(const RScope *sc, RFont *f, RLayout *L, char *err, size_t errl
         }
     }
     int left = 12 + rf_ascent(f, PX_LABEL) + rf_descent(f, PX_LABEL) + 10 + tick_w + 9;
-    int right = 24;
+    int right = 24 + extra_right;
     int pw = W - left - right;
     if (pw < MIN_PLOT_W) {
         seterr(err, errlen, "a %dx%d picture is too narrow for its tick labels (at least %d px "
@@ -374,30 +380,13 @@ static int layout(const RScope *sc, RFont *f, RLayout *L, char *err, size_t errl
 
 typedef struct Poly {
     float *v;                  /* x, y pairs */
+    unsigned char *in_col;     /* per vertex: the segment ending there lies in
+                                  one pixel column (dashes keep it solid) */
     int nv, capv;
     int *start, *count, ns, caps;
-    float *bar;                /* x, ytop, ybottom of vertical strokes */
-    int nbar, capbar;
 } Poly;
 
-static int poly_bar(Poly *P, double x, double y0, double y1)
-{
-    if (P->nbar == P->capbar) {
-        int cap = P->capbar ? 2 * P->capbar : 256;
-        float *b2 = realloc(P->bar, (size_t)cap * 3 * sizeof *b2);
-        if (!b2)
-            return -1;
-        P->bar = b2;
-        P->capbar = cap;
-    }
-    float *b = P->bar + 3 * P->nbar++;
-    b[0] = (float)x;
-    b[1] = (float)fmax(y0, -1e5);
-    b[2] = (float)fmin(y1, 1e5);
-    return 0;
-}
-
-static int poly_add(Poly *P, double x, double y, int new_strip)
+static int poly_add(Poly *P, double x, double y, int new_strip, int in_col)
 {
     if (P->nv == P->capv) {
         int cap = P->capv ? 2 * P->capv : 256;
@@ -405,6 +394,10 @@ static int poly_add(Poly *P, double x, double y, int new_strip)
         if (!v2)
             return -1;
         P->v = v2;
+        unsigned char *f2 = realloc(P->in_col, (size_t)cap);
+        if (!f2)
+            return -1;
+        P->in_col = f2;
         P->capv = cap;
     }
     if (new_strip || P->ns == 0) {
@@ -429,6 +422,7 @@ static int poly_add(Poly *P, double x, double y, int new_strip)
         y = -1e5;
     P->v[2 * P->nv] = (float)x;
     P->v[2 * P->nv + 1] = (float)y;
+    P->in_col[P->nv] = (unsigned char)(in_col && P->count[P->ns - 1] > 0);
     P->nv++;
     P->count[P->ns - 1]++;
     return 0;
@@ -436,21 +430,20 @@ static int poly_add(Poly *P, double x, double y, int new_strip)
 
 static void poly_free(Poly *P)
 {
-    free(P->bar);
     free(P->v);
+    free(P->in_col);
     free(P->start);
     free(P->count);
     memset(P, 0, sizeof *P);
 }
 
-/* The pixels of series s in plot p.  Few samples: their polyline.  Many:
- * one pixel column at a time -- a column whose samples span less than
- * BAR_MIN px vertically adds its last sample to the polyline; a taller one
- * (steep or oscillating) becomes a vertical stroke from its smallest to its
- * largest value, reaching the previous column's last value, so no extreme is
- * lost and the trace stays connected.  Non-finite values break the line. */
-enum { BAR_MIN = 2 };
-
+/* The pixels of series s in plot p: a polyline through its samples, every
+ * two consecutive ones joined (a jump, two samples at one time, is a
+ * vertical segment) except across a non-finite value.  Many samples are
+ * reduced one pixel column at a time to the column's first, smallest,
+ * largest and last sample, in their order in time: the same pixels as all
+ * of them, no extreme lost, and a steep edge stays a slanted line that the
+ * multisampling smooths (not a stack of vertical bars). */
 static int trace_poly(Poly *P, const RSeries *s, const RLayout *L, int p)
 {
     size_t a, b;
@@ -479,90 +472,52 @@ static int trace_poly(Poly *P, const RSeries *s, const RLayout *L, int p)
         end_y = PY(b - 1) + u * (PY(b) - PY(b - 1));
     }
     if (!isnan(start_y)) {
-        if (poly_add(P, ar->x0 - BEYOND, start_y, 1) != 0)
+        if (poly_add(P, ar->x0 - BEYOND, start_y, 1, 0) != 0)
             return -1;
         fresh = 0;
         a++;
     }
     if (!isnan(end_x)) {
-        if (b == a) {                 /* one segment crossing the whole window */
-            return poly_add(P, end_x, end_y, fresh);
-        }
+        if (b == a)                   /* one segment crossing the whole window */
+            return poly_add(P, end_x, end_y, fresh, 0);
         b--;
     }
-    if (b - a + 1 <= (size_t)(2 * (ar->x1 - ar->x0))) {
-        for (size_t i = a; i <= b; i++) {
-            if (!isfinite(y[i])) {
-                fresh = 1;
-            } else {
-                if (poly_add(P, PX(i), PY(i), fresh) != 0)
-                    return -1;
-                fresh = 0;
-            }
-        }
-        return isnan(end_x) ? 0 : poly_add(P, end_x, end_y, fresh);
-    }
-    long prev_col = -1000000;
-    double prev_y = NAN;
-    size_t pend = (size_t)-1;             /* a stroke's last sample starts the next line */
+    int dense = b - a + 1 > (size_t)(2 * (ar->x1 - ar->x0));
     size_t i = a;
     while (i <= b) {
         if (!isfinite(y[i])) {
             fresh = 1;
-            prev_y = NAN;
-            pend = (size_t)-1;
             i++;
             continue;
         }
-        long col = (long)floor(PX(i));
-        double t_next = t0 + ((double)col + 1 - ar->x0) / sx;    /* the next column's start */
-        size_t mn = i, mx = i, j = i + 1;
-        double vmn = y[i], vmx = y[i];
-        for (; j <= b && t[j] < t_next && isfinite(y[j]); j++) {
-            if (y[j] < vmn) {
-                vmn = y[j];
-                mn = j;
-            } else if (y[j] > vmx) {
-                vmx = y[j];
-                mx = j;
+        size_t j = i + 1, pick[4] = { i, i, i, i };     /* first, min, max, last */
+        if (dense) {
+            double t_next = t0 + (floor(PX(i)) + 1 - ar->x0) / sx;   /* the next column */
+            for (; j <= b && t[j] < t_next && isfinite(y[j]); j++) {
+                if (y[j] < y[pick[1]])
+                    pick[1] = j;
+                if (y[j] > y[pick[2]])
+                    pick[2] = j;
+            }
+            pick[3] = j - 1;
+            if (pick[1] > pick[2]) {                     /* in the order of time */
+                size_t x = pick[1];
+                pick[1] = pick[2];
+                pick[2] = x;
             }
         }
-        size_t last = j - 1;
-        double top = PY(mx), bot = PY(mn);
-        if (col == prev_col + 1 && !isnan(prev_y)) {
-            top = fmin(top, prev_y);
-            bot = fmax(bot, prev_y);
-        }
-        if (bot - top >= BAR_MIN) {
-            if (!fresh && poly_add(P, PX(i), PY(i), 0) != 0)
-                return -1;
-            if (poly_bar(P, col + 0.5, top, bot) != 0)
-                return -1;
-            fresh = 1;
-            pend = last;
-        } else {
-            if (fresh && pend != (size_t)-1) {
-                if (poly_add(P, PX(pend), PY(pend), 1) != 0)
-                    return -1;
-                fresh = 0;
-            }
-            if (poly_add(P, PX(last), PY(last), fresh) != 0)
+        for (int k = 0; k < 4; k++) {
+            if (k > 0 && pick[k] == pick[k - 1])
+                continue;
+            if (poly_add(P, PX(pick[k]), PY(pick[k]), fresh, k > 0) != 0)
                 return -1;
             fresh = 0;
-            pend = (size_t)-1;
         }
-        prev_col = col;
-        prev_y = PY(last);
         i = j;
     }
 #undef PX
 #undef PY
-    if (isnan(end_x))
-        return 0;
-    if (fresh && pend != (size_t)-1 && poly_add(P, ar->x0 + (t[pend] - t0) * sx,
-                                                ar->y1 - (y[pend] - ymin) * sy, 1) != 0)
-        return -1;
-    return poly_add(P, end_x, end_y, fresh && pend == (size_t)-1);
+    return isnan(end_x) ? 0 : poly_add(P, end_x, end_y, fresh, 0);
 }
 
 /*---- Boxes inside the plots ----*/
@@ -573,14 +528,6 @@ enum { CELL = 4 };
 
 static void occ_mark(Occ *o, const Poly *P)
 {
-    for (int k = 0; k < P->nbar; k++) {
-        const float *b = P->bar + 3 * k;
-        int cx = (int)floor((b[0] - o->x0) / CELL);
-        int cy0 = (int)floor((b[1] - o->y0) / CELL), cy1 = (int)floor((b[2] - o->y0) / CELL);
-        for (int cy = cy0; cy <= cy1; cy++)
-            if (cx >= 0 && cy >= 0 && cx < o->gw && cy < o->gh)
-                o->c[cy * o->gw + cx] = 1;
-    }
     for (int s = 0; s < P->ns; s++) {
         const float *v = P->v + 2 * P->start[s];
         for (int k = 0; k < P->count[s]; k++) {
@@ -621,9 +568,10 @@ static int overlaps(RRect a, RRect b)
  * four corners in the order of preference `pref` (0 top-right, 1 top-left,
  * 2 bottom-right, 3 bottom-left), then places along the top and bottom
  * edges; among equally good places the earlier wins. */
-static RRect place(const Occ *o, RRect area, int w, int h, const int pref[4], RRect avoid)
+static RRect place(const Occ *o, RRect area, int w, int h, const int pref[4], RRect avoid,
+                   long *score)
 {
-    enum { INSET = 7, STEPS = 8 };
+    enum { INSET = 7, STEPS = 8, MARGIN = 2 };
     RRect best = { 0, 0, 0, 0 };
     long best_score = -1;
     int free_w = area.x1 - area.x0 - 2 * INSET - w;
@@ -642,12 +590,16 @@ static RRect place(const Occ *o, RRect area, int w, int h, const int pref[4], RR
         r.y1 = r.y0 + h;
         if (overlaps(r, avoid))
             continue;
-        long sc = occ_score(o, r);
+        /* a trace just outside the box still counts: its line has a width */
+        long sc = occ_score(o, (RRect){ r.x0 - MARGIN, r.y0 - MARGIN, r.x1 + MARGIN,
+                                        r.y1 + MARGIN });
         if (best_score < 0 || sc < best_score) {
             best = r;
             best_score = sc;
         }
     }
+    if (score)
+        *score = best_score;
     return best;
 }
 
@@ -714,6 +666,7 @@ typedef struct Batch {
     unsigned char *c;
     size_t n, cap;
     int oom;
+    unsigned char alpha;   /* of the vertices added now; 0 means opaque */
 } Batch;
 
 static void b_vertex(Batch *B, double x, double y, const unsigned char c[3])
@@ -734,7 +687,7 @@ static void b_vertex(Batch *B, double x, double y, const unsigned char c[3])
     B->v[2 * B->n] = (float)x;
     B->v[2 * B->n + 1] = (float)y;
     memcpy(B->c + 4 * B->n, c, 3);
-    B->c[4 * B->n + 3] = 255;
+    B->c[4 * B->n + 3] = B->alpha ? B->alpha : 255;
     B->n++;
 }
 
@@ -785,18 +738,9 @@ static void b_segment(Batch *B, double x0, double y0, double x1, double y1, doub
     b_quad(B, q, c);
 }
 
-static void b_bars(Batch *B, const Poly *P, const unsigned char c[3], double w)
-{
-    for (int k = 0; k < P->nbar; k++) {
-        const float *b = P->bar + 3 * k;
-        b_rect(B, b[0] - w / 2, b[1] - w / 2, b[0] + w / 2, b[2] + w / 2, c);
-    }
-}
-
-/* The strips and strokes of P, w px wide; a lone sample is a w x w dot. */
+/* The strips of P, w px wide; a lone sample is a w x w dot. */
 static void b_poly(Batch *B, const Poly *P, const unsigned char c[3], double w)
 {
-    b_bars(B, P, c, w);
     for (int s = 0; s < P->ns; s++) {
         const float *v = P->v + 2 * P->start[s];
         int n = P->count[s];
@@ -807,18 +751,22 @@ static void b_poly(Batch *B, const Poly *P, const unsigned char c[3], double w)
     }
 }
 
-/* The same, dashed: the pattern runs on along each strip (a stroke through
- * dense data stays solid). */
+/* The same, dashed: the pattern runs on along each strip; segments inside
+ * one pixel column (dense data) stay solid, so no extreme is dashed away. */
 static void b_dashed(Batch *B, const Poly *P, const float pat[4], const unsigned char c[3],
                      double w)
 {
-    b_bars(B, P, c, w);
     for (int s = 0; s < P->ns; s++) {
         const float *v = P->v + 2 * P->start[s];
+        const unsigned char *in_col = P->in_col + P->start[s];
         int n = P->count[s], seg = 0;
         double left = pat[0];                 /* of the current dash or gap */
         for (int k = 0; k + 1 < n; k++) {
             double x0 = v[2 * k], y0 = v[2 * k + 1], x1 = v[2 * k + 2], y1 = v[2 * k + 3];
+            if (in_col[k + 1]) {
+                b_segment(B, x0, y0, x1, y1, w / 2, c);
+                continue;
+            }
             double len = hypot(x1 - x0, y1 - y0), done = 0;
             while (done < len) {
                 double step = fmin(left, len - done);
@@ -842,7 +790,7 @@ static void b_dashed(Batch *B, const Poly *P, const float pat[4], const unsigned
 static void b_swatch(Batch *B, double x0, double x1, double y, int set, const unsigned char c[3])
 {
     Poly P = { 0 };
-    if (poly_add(&P, x0, y, 1) != 0 || poly_add(&P, x1, y, 0) != 0)
+    if (poly_add(&P, x0, y, 1, 0) != 0 || poly_add(&P, x1, y, 0, 0) != 0)
         B->oom = 1;
     else if (set > 0)
         b_dashed(B, &P, DASH[(set - 1) % NDASH], c, W_HELD);
@@ -876,7 +824,7 @@ typedef struct Scene {
 } Scene;
 
 /* Grid under the traces; each plot's traces clipped to its area; cursors,
- * boxes, frames and ticks over them.  Everything is opaque: no blending.
+ * boxes, frames and ticks over them.  Only the boxes' backgrounds blend.
  * 0, or -1 when out of memory. */
 static int gl_scene(const Scene *S)
 {
@@ -961,7 +909,9 @@ static int gl_scene(const Scene *S)
             }
         }
         if (b->legend.x1 > b->legend.x0) {
+            B.alpha = BOX_ALPHA;
             b_rect(&B, b->legend.x0, b->legend.y0, b->legend.x1, b->legend.y1, C_WHITE);
+            B.alpha = 0;
             b_outline(&B, b->legend, C_BOXLINE);
             for (int k = 0; k < d->legend_rows; k++) {
                 if (k == d->legend_rows - 1 && d->legend_rows < pl->n)
@@ -973,7 +923,9 @@ static int gl_scene(const Scene *S)
             }
         }
         if (b->cursors.x1 > b->cursors.x0) {
+            B.alpha = BOX_ALPHA;
             b_rect(&B, b->cursors.x0, b->cursors.y0, b->cursors.x1, b->cursors.y1, C_WHITE);
+            B.alpha = 0;
             b_outline(&B, b->cursors, C_BOXLINE);
             const int head = 1;                     /* the row of column titles */
             for (int k = 0; k < d->cur_rows; k++) {
@@ -1007,7 +959,12 @@ static int gl_scene(const Scene *S)
         b_rect(&B, x - 8, a.y0 - 19, x + 9, a.y0 - 2, C_CURSOR);
         b_rect(&B, x, a.y0 - 2, x + 1, a.y0, C_CURSOR);
     }
+    /* the boxes' backgrounds let the traces show through, should one lie
+     * under them */
+    glEnable(GL_BLEND);
+    glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
     b_draw(&B);
+    glDisable(GL_BLEND);
     oom |= B.oom;
     b_free(&B);
     return oom ? -1 : 0;
@@ -1238,9 +1195,17 @@ static void text_pass(const Scene *S, RFont *f, RImg *im)
 
 /*---- The whole picture ----*/
 
-/* Legend and cursor box sizes and places, from the traces' occupancy. */
-static int decorate(const Scene *S, RFont *f, RLayout *L)
+/* Legend and cursor box sizes and places, from the traces' occupancy.  A
+ * legend goes where it covers no trace; when every place inside its plot
+ * is taken, beside the plot if `beside` (the layout kept room right of the
+ * plots), else at the least covered place.  *need (may be NULL) gets the
+ * width a legend beside its plot would take, 0 when none needs to. */
+enum { BESIDE_GAP = 10 };
+
+static int decorate(const Scene *S, RFont *f, RLayout *L, int beside, int *need)
 {
+    if (need)
+        *need = 0;
     const RScope *sc = S->sc;
     for (int p = 0; p < L->n_plots; p++) {
         const RPlot *pl = &sc->plots[p];
@@ -1264,12 +1229,17 @@ static int decorate(const Scene *S, RFont *f, RLayout *L)
                 tw = w > tw ? w : tw;
             }
             int w = 38 + tw + 10, h = 5 + d->legend_rows * ROW + 4;
-            if (w <= aw - 14) {
-                static const int pref[4] = { 0, 1, 2, 3 };
-                b->legend = place(&o, a, w, h, pref, none);
-            } else {
-                d->legend_rows = 0;
+            static const int pref[4] = { 0, 1, 2, 3 };
+            long busy = 1;
+            if (w <= aw - 14)
+                b->legend = place(&o, a, w, h, pref, none, &busy);
+            if (busy && beside && a.x1 + BESIDE_GAP + w <= L->width) {
+                b->legend = (RRect){ a.x1 + BESIDE_GAP, a.y0, a.x1 + BESIDE_GAP + w, a.y0 + h };
+            } else if (busy && need && BESIDE_GAP + w > *need) {
+                *need = BESIDE_GAP + w;
             }
+            if (b->legend.x1 == 0)
+                d->legend_rows = 0;
         }
         if (sc->n_cursors > 0 && pl->n > 0) {
             const int head = 1, two = sc->n_cursors == 2, ncol = two ? 3 : 1;
@@ -1303,7 +1273,7 @@ static int decorate(const Scene *S, RFont *f, RLayout *L)
             int h = 5 + (d->cur_rows + head) * ROW + 4;
             if (d->cur_rows >= 1 && w <= aw - 14) {
                 static const int pref[4] = { 1, 0, 3, 2 };
-                b->cursors = place(&o, a, w, h, pref, b->legend);
+                b->cursors = place(&o, a, w, h, pref, b->legend, NULL);
                 if (b->cursors.x1 == 0)
                     d->cur_rows = 0;
             } else {
@@ -1322,12 +1292,11 @@ int rnd_draw(const RScope *sc, RImg *im, RLayout *Lout, char *err, size_t errlen
     if (!f)
         return -1;
     RLayout L;
+    memset(&L, 0, sizeof L);
     Scene S = { sc, &L, NULL, NULL, NULL };
     int rc = -1, n_ser = 0;
-    if (layout(sc, f, &L, err, errlen) != 0)
-        goto done;
-    S.first = calloc((size_t)sc->n_plots, sizeof *S.first);
-    S.deco = calloc((size_t)sc->n_plots, sizeof *S.deco);
+    S.first = calloc((size_t)sc->n_plots + 1, sizeof *S.first);
+    S.deco = calloc((size_t)sc->n_plots + 1, sizeof *S.deco);
     for (int p = 0; S.first && p < sc->n_plots; p++) {
         S.first[p] = n_ser;
         n_ser += sc->plots[p].n;
@@ -1337,15 +1306,34 @@ int rnd_draw(const RScope *sc, RImg *im, RLayout *Lout, char *err, size_t errlen
         seterr(err, errlen, "out of memory");
         goto done;
     }
-    for (int p = 0; p < sc->n_plots; p++)
-        for (int k = 0; k < sc->plots[p].n; k++)
-            if (trace_poly(&S.poly[S.first[p] + k], &sc->plots[p].s[k], &L, p) != 0) {
-                seterr(err, errlen, "out of memory");
-                goto done;
+    /* a second pass when a legend finds no free place: the plots narrower,
+     * that legend beside its plot */
+    int need = 0;
+    for (int pass = 0; pass < 2; pass++) {
+        if (pass == 1) {
+            rnd_layout_free(&L);
+            for (int k = 0; k < n_ser; k++)
+                poly_free(&S.poly[k]);
+            for (int p = 0; p < sc->n_plots; p++) {
+                free(S.deco[p].val);
+                memset(&S.deco[p], 0, sizeof S.deco[p]);
             }
-    if (decorate(&S, f, &L) != 0) {
-        seterr(err, errlen, "out of memory");
-        goto done;
+        }
+        if (layout(sc, f, &L, need, err, errlen) != 0)
+            goto done;
+        for (int p = 0; p < sc->n_plots; p++)
+            for (int k = 0; k < sc->plots[p].n; k++)
+                if (trace_poly(&S.poly[S.first[p] + k], &sc->plots[p].s[k], &L, p) != 0) {
+                    seterr(err, errlen, "out of memory");
+                    goto done;
+                }
+        if (decorate(&S, f, &L, pass == 1, pass == 0 ? &need : NULL) != 0) {
+            seterr(err, errlen, "out of memory");
+            goto done;
+        }
+        int pw = L.box[0].area.x1 - L.box[0].area.x0;
+        if (need == 0 || pw - need < MIN_PLOT_W)
+            break;
     }
     if (gl_pass(&S, im, err, errlen) != 0)
         goto done;

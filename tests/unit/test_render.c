@@ -367,6 +367,174 @@ static void test_far_zoom(void)
     rnd_layout_free(&L);
 }
 
+/* Every two consecutive samples are joined (issue 9: between two dense
+ * stretches, two samples 0.1 s apart were left unjoined, so a capacitor
+ * voltage seemed to jump): every pixel column between them has ink on the
+ * straight line between them. */
+static void test_no_gaps(void)
+{
+    size_t n1 = 100000, n = 2 * n1;
+    double *t = malloc(n * sizeof *t), *y = malloc(n * sizeof *y);
+    for (size_t i = 0; i < n1; i++) {
+        t[i] = 0.45 * (double)i / (double)(n1 - 1);
+        t[n1 + i] = 0.55 + 0.45 * (double)i / (double)(n1 - 1);
+        y[i] = 0.8 + 0.1 * sin(2 * M_PI * 3000 * t[i]);
+        y[n1 + i] = -0.6 + 0.1 * sin(2 * M_PI * 3000 * t[n1 + i]);
+    }
+    y[n1 - 1] = 0.8;
+    y[n1] = -0.6;
+    RSeries s = { "v", 0, 0, t, y, n };
+    RPlot p = { "Voltage [V]", -1, 1, 1, &s };
+    RScope sc = { "gaps", 1, &p, 0, 0, NAN, NAN, 0, { 0, 0 } };
+    RImg im;
+    RLayout L;
+    char err[256] = "";
+    CHECK(rnd_draw(&sc, &im, &L, err, sizeof err) == 0);
+    if (!im.px)
+        return;
+    unsigned char c[3];
+    rnd_series_rgb(&p, 0, c, NULL);
+    int x0 = (int)ceil(rnd_x(&L, 0.45)) + 1, x1 = (int)floor(rnd_x(&L, 0.55)) - 1, missing = 0;
+    for (int x = x0; x <= x1; x++) {
+        double tx = L.t0 + (x + 0.5 - L.box[0].area.x0) / (L.box[0].area.x1 - L.box[0].area.x0) *
+                                (L.t1 - L.t0);
+        double yv = 0.8 + (tx - 0.45) / 0.1 * (-1.4);
+        int row = (int)floor(rnd_y(&L, 0, yv)), ink = 0;
+        for (int dy = -2; dy <= 2; dy++)
+            ink |= is(&im, x, row + dy, c);
+        missing += !ink;
+    }
+    CHECK(x1 - x0 > 80);
+    CHECK(missing == 0);
+    if (missing)
+        fprintf(stderr, "  %d of %d columns between the samples have no ink\n", missing,
+                x1 - x0 + 1);
+    free(im.px);
+    rnd_layout_free(&L);
+    free(t);
+    free(y);
+}
+
+/* A steep edge at full scale is a straight antialiased line, not a stair of
+ * vertical bars: along it, the ink's centre in each row moves with the row
+ * as a line does (a stair holds it for several rows, then jumps a pixel). */
+static void test_steep_edge(void)
+{
+    size_t n = 200000;
+    double *t = malloc(n * sizeof *t), *y = malloc(n * sizeof *y);
+    for (size_t i = 0; i < n; i++) {
+        t[i] = (double)i / (double)(n - 1);
+        y[i] = fmax(-1, fmin(1, (t[i] - 0.53) * 100));
+    }
+    RSeries s = { "edge", 0, 0, t, y, n };
+    RPlot p = { "Edge", -1.1, 1.1, 1, &s };
+    RScope sc = { "edge", 1, &p, 0, 0, NAN, NAN, 0, { 0, 0 } };
+    RImg im;
+    RLayout L;
+    char err[256] = "";
+    CHECK(rnd_draw(&sc, &im, &L, err, sizeof err) == 0);
+    if (!im.px)
+        return;
+    /* rows of the middle half of the edge (y from -0.5 to 0.5), away from
+     * the grid lines, which would weigh in */
+    int r0 = (int)ceil(rnd_y(&L, 0, 0.5)), r1 = (int)floor(rnd_y(&L, 0, -0.5));
+    int xa = (int)floor(rnd_x(&L, 0.53 - 0.5 / 100)) - 6, xb = (int)ceil(rnd_x(&L, 0.53 + 0.5 / 100)) + 6;
+    for (int k = 0; k < L.xt.n; k++) {
+        int xg = (int)floor(rnd_x(&L, L.xt.v[k]));
+        CHECK(xg < xa || xg > xb);
+    }
+    double sr = 0, sx = 0, srr = 0, srx = 0, cx[400];
+    int nr = 0, rr[400];
+    for (int r = r0; r <= r1 && nr < 400; r++) {
+        int on_grid = 0;
+        for (int k = 0; k < L.box[0].yt.n; k++)
+            on_grid |= abs(r - (int)floor(rnd_y(&L, 0, L.box[0].yt.v[k]))) <= 1;
+        if (on_grid)
+            continue;
+        double wsum = 0, wx = 0;
+        for (int x = xa; x <= xb; x++) {
+            double w = dist(px(&im, x, r), WHITE);
+            wsum += w;
+            wx += w * (x + 0.5);
+        }
+        cx[nr] = wsum > 0 ? wx / wsum : NAN;
+        rr[nr] = r;
+        sr += r;
+        sx += cx[nr];
+        srr += (double)r * r;
+        srx += r * cx[nr];
+        nr++;
+    }
+    double slope = (nr * srx - sr * sx) / (nr * srr - sr * sr), icpt = (sx - slope * sr) / nr;
+    double worst = 0;
+    for (int k = 0; k < nr; k++)
+        worst = fmax(worst, fabs(cx[k] - (icpt + slope * rr[k])));
+    CHECK(nr > 100);
+    CHECK(worst < 0.25);
+    if (!(worst < 0.25))
+        fprintf(stderr, "  the edge's centre strays %.3f px from a line\n", worst);
+    free(im.px);
+    rnd_layout_free(&L);
+    free(t);
+    free(y);
+}
+
+/* Three phase currents fill the plot, every corner: the legend goes beside
+ * the plot, covering nothing (issue 9: it hid two peaks).  When the picture
+ * is too narrow for that, it sits where it covers least, and the traces
+ * show through its background. */
+static void test_legend_place(void)
+{
+    size_t n = 3001;
+    double *t = malloc(n * sizeof *t), *y[3];
+    for (int k = 0; k < 3; k++)
+        y[k] = malloc(n * sizeof *y[k]);
+    for (size_t i = 0; i < n; i++) {
+        t[i] = 0.1 * (double)i / (double)(n - 1);
+        for (int k = 0; k < 3; k++)
+            y[k][i] = 10 * sin(2 * M_PI * 50 * t[i] - 2 * M_PI * k / 3);
+    }
+    RSeries s[3] = { { "phase current a [A]", 0, 0, t, y[0], n },
+                     { "phase current b [A]", 0, 1, t, y[1], n },
+                     { "phase current c [A]", 0, 2, t, y[2], n } };
+    RPlot p = { "Currents", NAN, NAN, 3, s };
+    for (int narrow = 0; narrow < 2; narrow++) {
+        RScope sc = { "legend", 1, &p, narrow ? 320 : 0, 0, NAN, NAN, 0, { 0, 0 } };
+        RImg im;
+        RLayout L;
+        char err[256] = "";
+        CHECK(rnd_draw(&sc, &im, &L, err, sizeof err) == 0);
+        if (!im.px)
+            continue;
+        RRect lg = L.box[0].legend, a = L.box[0].area;
+        CHECK(lg.x1 > lg.x0 && lg.x1 <= im.w);
+        if (!narrow) {
+            CHECK(lg.x0 >= a.x1);                          /* beside the plot */
+            CHECK(a.x1 - a.x0 > 800);
+            CHECK(dark_in(&im, lg) > 60);                  /* its three names */
+        } else {
+            CHECK(lg.x0 >= a.x0 && lg.x1 <= a.x1);         /* no room beside: inside */
+            /* trace pixels under the box, seen through its 80 % white */
+            int seen = 0;
+            for (int k = 0; k < 3; k++) {
+                unsigned char c[3], m[3];
+                rnd_series_rgb(&p, k, c, NULL);
+                for (int j = 0; j < 3; j++)
+                    m[j] = (unsigned char)(0.8 * 255 + 0.2 * c[j]);
+                for (int yy = lg.y0 + 2; yy < lg.y1 - 2; yy++)
+                    for (int xx = lg.x0 + 34; xx < lg.x1 - 2; xx++)
+                        seen += dist(px(&im, xx, yy), m) < 30;
+            }
+            CHECK(seen > 5);
+        }
+        free(im.px);
+        rnd_layout_free(&L);
+    }
+    free(t);
+    for (int k = 0; k < 3; k++)
+        free(y[k]);
+}
+
 static void test_ticks_and_errors(void)
 {
     RTicks tk;
@@ -564,6 +732,9 @@ int main(void)
     test_jump_spike_and_gaps();
     test_cursors_zoom_ranges();
     test_far_zoom();
+    test_no_gaps();
+    test_steep_edge();
+    test_legend_place();
     test_ticks_and_errors();
     test_png_files();
     test_out_write_png();
