@@ -505,11 +505,20 @@ static int trace_poly(Poly *P, const RSeries *s, const RLayout *L, int p)
                 pick[1] = pick[2];
                 pick[2] = x;
             }
+            /* a column the line from the last point to its last sample
+             * passes within a pixel (smooth, or one steep edge): that line */
+            if (!fresh) {
+                double ya = P->v[2 * P->nv - 1], yb = PY(pick[3]);
+                double lo = fmin(ya, yb) - 0.75, hi = fmax(ya, yb) + 0.75;
+                if (PY(pick[1]) >= lo && PY(pick[1]) <= hi && PY(pick[2]) >= lo &&
+                    PY(pick[2]) <= hi)
+                    pick[0] = pick[1] = pick[2] = pick[3];
+            }
         }
         for (int k = 0; k < 4; k++) {
             if (k > 0 && pick[k] == pick[k - 1])
                 continue;
-            if (poly_add(P, PX(pick[k]), PY(pick[k]), fresh, k > 0) != 0)
+            if (poly_add(P, PX(pick[k]), PY(pick[k]), fresh, k > 0 && pick[0] != pick[3]) != 0)
                 return -1;
             fresh = 0;
         }
