@@ -16,7 +16,7 @@ DEB_PKGS = gcc make pkg-config libjansson-dev libsundials-dev liblapacke-dev lib
 ENGINE_O = $(B)/src/diag.o $(B)/src/expr.o $(B)/src/expr_fn.o $(B)/src/dgm_read.o \
            $(B)/src/dgm_edit.o $(B)/src/compile.o $(B)/src/sched.o $(B)/src/blkctx.o $(B)/src/netla.o \
            $(B)/src/net.o $(B)/src/sim.o $(B)/src/trace.o $(B)/src/holds.o $(B)/src/measure.o $(B)/src/meas_fit.o \
-           $(B)/src/output.o $(B)/src/report.o
+           $(B)/src/output.o $(B)/src/report.o $(B)/src/fileset.o
 BLOCKS_O = $(B)/blocks/registry.o $(B)/blocks/signal.o $(B)/blocks/discrete.o \
            $(B)/blocks/sources.o $(B)/blocks/rotational.o $(B)/blocks/translational.o \
            $(B)/blocks/electrical.o $(B)/blocks/sensors.o \

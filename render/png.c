@@ -1,16 +1,14 @@
-/* png.c: the picture as an 8-bit RGB PNG, written to a temporary file in the
- * destination's folder and renamed over it, so an interrupted write never
- * leaves a damaged picture.  No time chunk: equal pictures give equal files.
+/* png.c: the picture as an 8-bit RGB PNG, written to the path given: the
+ * caller (output.c) gives a temporary of its set of files and renames it
+ * into place with the others.  No time chunk: equal pictures give equal
+ * files.
  * SPDX-License-Identifier: MIT */
 #include <errno.h>
-#include <fcntl.h>
 #include <png.h>
 #include <setjmp.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
-#include <unistd.h>
 
 #include "rnd_int.h"
 
@@ -62,41 +60,13 @@ static int encode(FILE *fp, const RImg *im, PngErr *pe)
 
 int rnd_png_write(const char *path, const RImg *im, char *err, size_t errlen)
 {
-    size_t n = strlen(path) + 64;
-    char *tmp = malloc(n);
-    if (!tmp) {
-        snprintf(err, errlen, "%s: out of memory", path);
-        return -1;
-    }
-    const char *slash = strrchr(path, '/');
-    int dl = slash ? (int)(slash - path) + 1 : 0;
-    struct timespec ts;
-    clock_gettime(CLOCK_REALTIME, &ts);
-    int fd = -1;
-    for (int k = 0; k < 100 && fd < 0; k++) {
-        snprintf(tmp, n, "%.*s.%s.tmp%ld.%ld.%d", dl, path, path + dl, (long)getpid(),
-                 (long)ts.tv_nsec, k);
-        fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-        if (fd < 0 && errno != EEXIST)
-            break;
-    }
-    if (fd < 0) {
-        snprintf(err, errlen, "%s: cannot create a temporary file: %s", path, strerror(errno));
-        free(tmp);
-        return -1;
-    }
-    FILE *fp = fdopen(fd, "wb");
+    FILE *fp = fopen(path, "wb");
     if (!fp) {
-        snprintf(err, errlen, "%s: %s", path, strerror(errno));
-        close(fd);
-        unlink(tmp);
-        free(tmp);
+        snprintf(err, errlen, "%s: cannot create: %s", path, strerror(errno));
         return -1;
     }
     PngErr pe = { err, errlen, path };
     int rc = encode(fp, im, &pe);
-    /* no fsync: the rename alone makes the replacement atomic, and a picture
-     * can always be drawn again from its CSV */
     if (rc == 0 && fflush(fp) != 0) {
         snprintf(err, errlen, "%s: cannot write: %s", path, strerror(errno));
         rc = -1;
@@ -105,12 +75,5 @@ int rnd_png_write(const char *path, const RImg *im, char *err, size_t errlen)
         snprintf(err, errlen, "%s: cannot write: %s", path, strerror(errno));
         rc = -1;
     }
-    if (rc == 0 && rename(tmp, path) != 0) {
-        snprintf(err, errlen, "%s: cannot replace: %s", path, strerror(errno));
-        rc = -1;
-    }
-    if (rc != 0)
-        unlink(tmp);
-    free(tmp);
     return rc;
 }

@@ -31,8 +31,13 @@ typedef struct RScope {
     double       cursor[2];
 } RScope;
 
-/* Draw the scope and write a PNG at path atomically.  0 or -1 with err. */
+/* Draw the scope and write it as a PNG to path (created or truncated: give
+ * a temporary that is renamed into place later).  0 or -1 with err. */
 int rnd_scope_png(const RScope *sc, const char *path, char *err, size_t errlen);
 typedef int (*rnd_scope_png_fn)(const RScope *, const char *, char *, size_t);
+/* Whether pictures can be drawn at all (the font opens): 0, or -1 with err.
+ * Asked before a run simulates, so a missing font fails it at once. */
+int rnd_ready(char *err, size_t errlen);
+typedef int (*rnd_ready_fn)(char *, size_t);
 
 #endif

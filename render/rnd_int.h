@@ -19,7 +19,11 @@ typedef struct RImg {
 
 /*---- text.c: FreeType, DejaVu Sans ----*/
 
+/* The font: $FLANGE_FONT, else the copy an install puts beside the
+ * renderer (PREFIX/share/flange/ for PREFIX/lib/flange/), else Debian's
+ * fonts-dejavu-core. */
 #define RND_FONT "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"
+#define RND_FONT_NAME "DejaVuSans.ttf"
 
 typedef struct RFont RFont;
 RFont *rf_open(char *err, size_t errlen);
@@ -36,8 +40,8 @@ void   rf_draw(RFont *f, RImg *im, int px, int x, int base, const char *s,
 
 /*---- png.c ----*/
 
-/* Write im as an 8-bit RGB PNG at path atomically (temporary file in the same
- * folder, then rename).  0 or -1 with err. */
+/* Write im as an 8-bit RGB PNG to path (created or truncated).  0 or -1
+ * with err. */
 int rnd_png_write(const char *path, const RImg *im, char *err, size_t errlen);
 
 /*---- plot_gl.c: layout and drawing ----*/

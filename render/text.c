@@ -5,10 +5,13 @@
 #include <ft2build.h>
 #include FT_FREETYPE_H
 
+#include <dlfcn.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
+#include "render.h"
 #include "rnd_int.h"
 
 typedef struct Glyph {
@@ -28,6 +31,25 @@ struct RFont {
     int n, cap;
 };
 
+/* The first of $FLANGE_FONT, the installed copy beside this library and
+ * the system's font that exists; the system's when none does. */
+static const char *font_path(char *buf, size_t n)
+{
+    const char *env = getenv("FLANGE_FONT");
+    if (env && *env)
+        return env;
+    Dl_info info;
+    if (dladdr((void *)&rnd_ready, &info) && info.dli_fname) {
+        const char *slash = strrchr(info.dli_fname, '/');
+        int dl = slash ? (int)(slash - info.dli_fname) : 1;
+        snprintf(buf, n, "%.*s/../../share/flange/%s", dl, slash ? info.dli_fname : ".",
+                 RND_FONT_NAME);
+        if (access(buf, R_OK) == 0)
+            return buf;
+    }
+    return RND_FONT;
+}
+
 RFont *rf_open(char *err, size_t errlen)
 {
     RFont *f = calloc(1, sizeof *f);
@@ -41,15 +63,25 @@ RFont *rf_open(char *err, size_t errlen)
         free(f);
         return NULL;
     }
-    e = FT_New_Face(f->lib, RND_FONT, 0, &f->face);
+    char path[4096];
+    const char *tried = font_path(path, sizeof path);
+    e = FT_New_Face(f->lib, tried, 0, &f->face);
     if (e) {
         snprintf(err, errlen, "cannot open the font %s (FreeType error %d); install "
-                 "fonts-dejavu-core", RND_FONT, e);
+                 "fonts-dejavu-core or set FLANGE_FONT", tried, e);
         FT_Done_FreeType(f->lib);
         free(f);
         return NULL;
     }
     return f;
+}
+
+__attribute__((visibility("default")))
+int rnd_ready(char *err, size_t errlen)
+{
+    RFont *f = rf_open(err, errlen);
+    rf_close(f);
+    return f ? 0 : -1;
 }
 
 void rf_close(RFont *f)

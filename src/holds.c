@@ -114,20 +114,13 @@ static char *get_value(const char *p, const char *e)
 
 /*---- Saving ----*/
 
-int holds_save(const char *dir, const char *label, const ScopeRec *s, int n,
-               char *err, size_t errlen)
+char *holds_file(const char *dir, const char *label)
 {
-    if (holds_check_label(label, err, errlen) != 0)
-        return -1;
-    char *path = hold_path(dir, label);
-    char *buf = NULL;
-    size_t len = 0;
-    FILE *f = path ? open_memstream(&buf, &len) : NULL;
-    if (!f) {
-        free(path);
-        rep_seterr(err, errlen, "%s: out of memory", dir);
-        return -1;
-    }
+    return hold_path(dir, label);
+}
+
+int holds_format(const char *label, const ScopeRec *s, int n, FILE *f)
+{
     char when[32];
     time_t now = time(NULL);
     struct tm tm;
@@ -160,6 +153,24 @@ int holds_save(const char *dir, const char *label, const ScopeRec *s, int n,
         fprintf(f, "data: %zu\n", r->n);
         bad = trace_csv_fprint(r, f) != 0;
     }
+    return bad || ferror(f) ? -1 : 0;
+}
+
+int holds_save(const char *dir, const char *label, const ScopeRec *s, int n,
+               char *err, size_t errlen)
+{
+    if (holds_check_label(label, err, errlen) != 0)
+        return -1;
+    char *path = hold_path(dir, label);
+    char *buf = NULL;
+    size_t len = 0;
+    FILE *f = path ? open_memstream(&buf, &len) : NULL;
+    if (!f) {
+        free(path);
+        rep_seterr(err, errlen, "%s: out of memory", dir);
+        return -1;
+    }
+    int bad = holds_format(label, s, n, f) != 0;
     bad |= fclose(f) != 0;
     int rc = -1;
     if (bad || !buf)

@@ -8,6 +8,7 @@
 #define FLANGE_HOLDS_H
 
 #include <stddef.h>
+#include <stdio.h>
 
 #include "diag.h"
 #include "trace.h"
@@ -23,6 +24,11 @@ typedef struct HeldSet {
 /* A usable label: 1..80 bytes, no control characters, no '/'.  0 or -1 with
  * err. */
 int  holds_check_label(const char *label, char *err, size_t errlen);
+/* The file of label's held set in dir (free it): DIR/holds/<encoded>.hold. */
+char *holds_file(const char *dir, const char *label);
+/* The held set of scopes s[0..n) under label, as its file holds it, to f.
+ * 0, or -1 on a write error. */
+int  holds_format(const char *label, const ScopeRec *s, int n, FILE *f);
 /* Keep scopes s[0..n) in DIR/holds/ under label, replacing a set of the same
  * label, atomically.  0 or -1 with err. */
 int  holds_save(const char *dir, const char *label, const ScopeRec *s, int n,

@@ -54,7 +54,17 @@ static const char usage_run[] =
     "  --size WxH           picture size in pixels (default 1200 wide, 300 per plot)\n"
     "  --from T0, --to T1   time window of the pictures\n"
     "  --cursor T           a data cursor (up to two): values printed and drawn\n"
-    "  -q, --quiet          print nothing but errors\n";
+    "  --max-rows N         at most N rows per scope in the CSV, held set and picture:\n"
+    "                       the run cut into equal time buckets, and of each its\n"
+    "                       first and last row and where each trace is smallest and\n"
+    "                       largest (needs 2 per trace + 2); the recording is whole\n"
+    "  -q, --quiet          print nothing but errors\n"
+    "\n"
+    "A Scope's \"sample_time\" (seconds) writes its rows at the multiples of that\n"
+    "interval instead of at every step, interpolated between the recorded steps.\n"
+    "The files of a run are written as a set: DIR is locked while they are written\n"
+    "(a second run into DIR waits), and they replace the earlier ones all together\n"
+    "or not at all; an interrupted run leaves no temporaries behind.\n";
 
 static const char usage_check[] =
     "usage: flange check MODEL [--set NAME=EXPR]...\n"
@@ -109,6 +119,7 @@ typedef struct RunArgs {
     double stop, t0, t1;
     int png, quiet, width, height, n_cursors;
     double cursor[2];
+    long max_rows;
 } RunArgs;
 
 static int parse_run(int argc, char **argv, RunArgs *a, const char *usage, int full)
@@ -156,11 +167,17 @@ static int parse_run(int argc, char **argv, RunArgs *a, const char *usage, int f
                 return usage_error(usage, "at most two cursors (%s)", argv[i + 1]);
             if (!parse_num(argv[++i], &a->cursor[a->n_cursors++]))
                 return usage_error(usage, "--cursor needs a time, got '%s'", argv[i]);
+        } else if (full && strcmp(s, "--max-rows") == 0 && more) {
+            char *end;
+            a->max_rows = strtol(argv[++i], &end, 10);
+            if (!*argv[i] || *end || a->max_rows < 4 || a->max_rows > 1000000000L)
+                return usage_error(usage, "--max-rows needs a whole number of rows, 4 or more, got "
+                                   "'%s'", argv[i]);
         } else if (full && (strcmp(s, "-q") == 0 || strcmp(s, "--quiet") == 0))
             a->quiet = 1;
         else if (s[0] == '-' && s[1]) {
             static const char *const valued[] = { "--set", "-o", "--out", "--stop", "--hold", "--size",
-                                                  "--from", "--to", "--cursor" };
+                                                  "--from", "--to", "--cursor", "--max-rows" };
             for (int k = 0; k < (int)(sizeof valued / sizeof *valued); k++)
                 if (strcmp(s, valued[k]) == 0 && !more && (full || k == 0))
                     return usage_error(usage, "option '%s' needs a value", s);
@@ -225,18 +242,24 @@ static int cmd_run(int argc, char **argv, int check_only)
         model_free(m);
         return 0;
     }
+    char dir[4096];
+    if (a.out)
+        snprintf(dir, sizeof dir, "%s", a.out);
+    else
+        snprintf(dir, sizeof dir, "out/%s", m->name);
+    OutOpts oo = { .png = a.png, .hold = a.hold, .width = a.width, .height = a.height,
+                   .t0 = a.t0, .t1 = a.t1, .n_cursors = a.n_cursors,
+                   .cursor = { a.cursor[0], a.cursor[1] }, .max_rows = a.max_rows,
+                   .quiet = a.quiet };
+    if (!isnan(a.stop))
+        m->sim.stop = a.stop;
+    /* whatever can fail in the writing fails now, before the simulation */
+    int rc = out_prepare(m, dir, &oo, &d);
     SimOpts so = { .stop = a.stop, .progress = !a.quiet };
-    int rc = sim_run(m, &so);
+    if (rc == 0)
+        rc = sim_run(m, &so);
     double t_sim = now_s();
     if (rc == 0) {
-        char dir[4096];
-        if (a.out)
-            snprintf(dir, sizeof dir, "%s", a.out);
-        else
-            snprintf(dir, sizeof dir, "out/%s", m->name);
-        OutOpts oo = { .png = a.png, .hold = a.hold, .width = a.width, .height = a.height,
-                       .t0 = a.t0, .t1 = a.t1, .n_cursors = a.n_cursors,
-                       .cursor = { a.cursor[0], a.cursor[1] } };
         rc = out_write(m->scope, m->n_scope, dir, &oo, &d);
         if (rc == 0 && !a.quiet) {
             print_finals(m);

@@ -17,6 +17,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "fileset.h"
 #include "report.h"
 
 /*---- Samples ----*/
@@ -87,6 +88,153 @@ const char *trace_plot_of(const char *heading, char *buf, size_t n)
     memcpy(buf, heading, len);
     buf[len] = 0;
     return buf;
+}
+
+/*---- What is written of a recording ----*/
+
+/* s without its samples, every string its own. */
+static int copy_head(const ScopeRec *s, ScopeRec *o)
+{
+    memset(o, 0, sizeof *o);
+    o->path = s->path ? strdup(s->path) : NULL;
+    o->stem = s->stem ? strdup(s->stem) : NULL;
+    o->model = s->model ? strdup(s->model) : NULL;
+    o->plot = calloc((size_t)s->n_plots + 1, sizeof *o->plot);
+    o->col = calloc((size_t)s->n_cols + 1, sizeof *o->col);
+    o->sample_time = s->sample_time;
+    if ((s->path && !o->path) || (s->stem && !o->stem) || (s->model && !o->model) || !o->plot ||
+        !o->col)
+        goto fail;
+    for (int k = 0; k < s->n_plots; k++) {
+        o->plot[k] = s->plot[k];
+        o->plot[k].label = strdup(s->plot[k].label);
+        if (!o->plot[k].label)
+            goto fail;
+        o->n_plots = k + 1;
+    }
+    for (int k = 0; k < s->n_cols; k++) {
+        o->col[k] = strdup(s->col[k]);
+        if (!o->col[k])
+            goto fail;
+        o->n_cols = k + 1;
+    }
+    o->n_cols = s->n_cols;
+    return 0;
+fail:
+    trace_free(o);
+    return -1;
+}
+
+int trace_resample(const ScopeRec *s, double ts, ScopeRec *out)
+{
+    if (copy_head(s, out) != 0)
+        return -1;
+    if (s->n == 0 || !(ts > 0))
+        return 0;
+    size_t nc = (size_t)s->n_cols;
+    double t0 = s->t[0], t1 = s->t[s->n - 1];
+    /* the multiples of ts in [t0, t1], rounding forgiven by 1e-9 of ts */
+    double k0 = ceil(t0 / ts - 1e-9), k1 = floor(t1 / ts + 1e-9);
+    double *row = malloc((nc + 1) * sizeof *row);
+    if (!row) {
+        trace_free(out);
+        return -1;
+    }
+    size_t i = 0;
+    for (double k = k0; k <= k1; k++) {
+        double T = k * ts, Tc = fmin(fmax(T, t0), t1);
+        while (i + 1 < s->n && s->t[i + 1] <= Tc)
+            i++;
+        const double *a = s->y + i * nc;
+        double u = i + 1 < s->n && s->t[i + 1] > s->t[i] ? (Tc - s->t[i]) / (s->t[i + 1] - s->t[i]) : 0;
+        for (size_t c = 0; c < nc; c++)
+            row[c] = u > 0 ? a[c] + u * (a[nc + c] - a[c]) : a[c];
+        if (trace_append(out, T, row) != 0) {
+            free(row);
+            trace_free(out);
+            return -1;
+        }
+    }
+    free(row);
+    return 0;
+}
+
+size_t trace_min_rows(const ScopeRec *s)
+{
+    return 2 * (size_t)(s->n_cols > 0 ? s->n_cols : 0) + 2;
+}
+
+/* Mark the rows kept with `buckets` buckets; how many. */
+static size_t pick_rows(const ScopeRec *s, size_t buckets, unsigned char *keep, size_t *ext)
+{
+    size_t n = s->n, nc = (size_t)s->n_cols;
+    double t0 = s->t[0], span = s->t[n - 1] - s->t[0];
+    memset(keep, 0, n);
+    keep[0] = keep[n - 1] = 1;
+    for (size_t b0 = 0, i = 0; i < n; b0 = i) {
+        /* the bucket of row b0: rows up to the next bucket's start */
+        size_t b = span > 0 ? (size_t)((s->t[b0] - t0) / span * (double)buckets) : 0;
+        if (b >= buckets)
+            b = buckets - 1;
+        double t_end = t0 + span * (double)(b + 1) / (double)buckets;
+        for (size_t c = 0; c < 2 * nc; c++)
+            ext[c] = (size_t)-1;
+        i = b0;
+        do {                                 /* row b0 always: rounding never stalls */
+            for (size_t c = 0; c < nc; c++) {
+                double v = s->y[i * nc + c];
+                if (v != v)
+                    continue;
+                if (ext[2 * c] == (size_t)-1 || v < s->y[ext[2 * c] * nc + c])
+                    ext[2 * c] = i;
+                if (ext[2 * c + 1] == (size_t)-1 || v > s->y[ext[2 * c + 1] * nc + c])
+                    ext[2 * c + 1] = i;
+            }
+            i++;
+        } while (i < n && (s->t[i] < t_end || b + 1 == buckets));
+        keep[b0] = keep[i - 1] = 1;
+        for (size_t c = 0; c < 2 * nc; c++)
+            if (ext[c] != (size_t)-1)
+                keep[ext[c]] = 1;
+    }
+    size_t m = 0;
+    for (size_t i = 0; i < n; i++)
+        m += keep[i];
+    return m;
+}
+
+int trace_decimate(const ScopeRec *s, size_t max_rows, ScopeRec *out)
+{
+    if (copy_head(s, out) != 0)
+        return -1;
+    size_t n = s->n, nc = (size_t)s->n_cols;
+    unsigned char *keep = malloc(n ? n : 1);
+    size_t *ext = malloc((2 * nc + 1) * sizeof *ext);
+    int rc = -1;
+    if (!keep || !ext)
+        goto done;
+    if (n <= max_rows || max_rows < trace_min_rows(s)) {
+        memset(keep, 1, n);
+    } else {
+        /* as many buckets as the budget allows: each holds at most
+         * trace_min_rows rows, usually far fewer, so try doubling */
+        size_t best = max_rows / trace_min_rows(s);
+        if (best < 1)
+            best = 1;
+        for (size_t b = 2 * best; b <= max_rows && pick_rows(s, b, keep, ext) <= max_rows; b *= 2)
+            best = b;
+        pick_rows(s, best, keep, ext);
+    }
+    for (size_t i = 0; i < n; i++)
+        if (keep[i] && trace_append(out, s->t[i], s->y + i * nc) != 0)
+            goto done;
+    rc = 0;
+done:
+    free(keep);
+    free(ext);
+    if (rc != 0)
+        trace_free(out);
+    return rc;
 }
 
 /*---- Numbers ----*/
@@ -305,37 +453,6 @@ int trace_csv_fprint(const ScopeRec *s, FILE *f)
     return ferror(f) ? -1 : 0;
 }
 
-/* mkdir -p; 0 or -1 with errno set. */
-static int make_dirs(const char *dir)
-{
-    if (!*dir)
-        return 0;
-    struct stat st;
-    if (stat(dir, &st) == 0)
-        return S_ISDIR(st.st_mode) ? 0 : (errno = ENOTDIR, -1);
-    char *p = strdup(dir);
-    if (!p)
-        return -1;
-    int rc = 0;
-    for (char *q = p + 1; ; q++) {
-        if (*q == '/' || *q == 0) {
-            char c = *q;
-            *q = 0;
-            if (mkdir(p, 0777) != 0 && errno != EEXIST) {
-                rc = -1;
-                break;
-            }
-            *q = c;
-            if (!c)
-                break;
-        }
-    }
-    free(p);
-    if (rc == 0 && (stat(dir, &st) != 0 || !S_ISDIR(st.st_mode)))
-        return errno = ENOTDIR, -1;
-    return rc;
-}
-
 /* An open temporary file next to its destination. */
 typedef struct Atomic {
     char *path, *tmp;
@@ -346,38 +463,27 @@ static int atomic_open(Atomic *a, const char *path, char *err, size_t errlen)
 {
     memset(a, 0, sizeof *a);
     const char *slash = strrchr(path, '/');
-    if (slash && slash > path) {
-        char *dir = strndup(path, (size_t)(slash - path));
-        int rc = dir ? make_dirs(dir) : -1;
-        int e = errno;
-        if (rc != 0) {
-            rep_seterr(err, errlen, "%s: cannot create directory '%s': %s", path,
-                   dir ? dir : "?", strerror(e));
-            free(dir);
-            return -1;
-        }
+    char *dir = slash ? strndup(path, (size_t)(slash - path)) : strdup("");
+    if (!dir || fs_mkdirs(dir) != 0) {
+        int e = dir ? errno : ENOMEM;
+        rep_seterr(err, errlen, "%s: cannot create directory '%s': %s", path, dir ? dir : "?",
+                   strerror(e));
         free(dir);
+        return -1;
     }
     size_t n = strlen(path) + 64;
     a->tmp = malloc(n);
     a->path = strdup(path);
     if (!a->tmp || !a->path) {
         rep_seterr(err, errlen, "%s: out of memory", path);
+        free(dir);
         goto fail;
     }
-    /* O_EXCL with a name unique to this process and moment; the kernel
-     * applies the umask to 0666, which mkstemp's 0600 would not */
-    int fd = -1;
-    struct timespec ts;
-    clock_gettime(CLOCK_REALTIME, &ts);
-    for (int attempt = 0; attempt < 100 && fd < 0; attempt++) {
-        size_t dl = slash ? (size_t)(slash - path) + 1 : 0;
-        snprintf(a->tmp, n, "%.*s.%s.tmp%ld.%ld.%d", (int)dl, path,
-                 slash ? slash + 1 : path, (long)getpid(), (long)ts.tv_nsec, attempt);
-        fd = open(a->tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-        if (fd < 0 && errno != EEXIST)
-            break;
-    }
+    /* the kernel applies the umask to 0666, which mkstemp's 0600 would not;
+     * the name is one fs_sweep knows (fileset.h) */
+    fs_tmp_name(a->tmp, n, dir, "tmp");
+    free(dir);
+    int fd = open(a->tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
     if (fd < 0) {
         rep_seterr(err, errlen, "%s: cannot create a temporary file: %s", path, strerror(errno));
         goto fail;

@@ -25,6 +25,8 @@ typedef struct ScopeRec {
     size_t     n, cap;    /* samples recorded                                 */
     double    *t;         /* n times (non-decreasing; equal at a discontinuity) */
     double    *y;         /* n x n_cols, row-major                            */
+    double     sample_time;  /* output interval [s] (the Scope's "sample_time");
+                                0 = every sample; the recording itself is whole */
 } ScopeRec;
 
 /* Append one sample (row of n_cols values). 0 or -1 (out of memory). */
@@ -40,6 +42,18 @@ int  trace_read_csv(const char *path, ScopeRec *s, char *err, size_t errlen);
 /* Plot label of a column heading: "a:b" -> "a", "a[2]" -> "a". Static buffer-free:
  * writes into buf. */
 const char *trace_plot_of(const char *heading, char *buf, size_t n);
+
+/* What is written of a recording (output.c): the same scope with rows at
+ * the multiples k ts of the output interval inside the recording (linear
+ * between samples, after a jump at a row's time the value after it), or
+ * with at most max_rows rows: the recording cut into equal time buckets,
+ * and of each bucket its first and last row and the rows where each column
+ * is smallest and largest, so no extreme is lost.  *out is a fresh copy
+ * (trace_free it).  0, or -1 when out of memory.  trace_decimate needs
+ * max_rows >= trace_min_rows(s). */
+int    trace_resample(const ScopeRec *s, double ts, ScopeRec *out);
+int    trace_decimate(const ScopeRec *s, size_t max_rows, ScopeRec *out);
+size_t trace_min_rows(const ScopeRec *s);
 
 /* Write `data` (len bytes) to path atomically. 0 or -1 with err. */
 int  write_atomic(const char *path, const void *data, size_t len, char *err, size_t errlen);

@@ -412,7 +412,7 @@ static void test_out_write(void)
     OutOpts on = { .png = 0, .t0 = NAN, .t1 = NAN };
     CHECK(out_write(s, 1, d2, &on, &d) == -1);
     fflush(d.out);
-    CHECK_HAS(msg + before, "Scope.csv: error: cannot create directory");
+    CHECK_HAS(msg + before, "Scope.csv: error: not a folder, so the output folder '");
 
     /* rep_report places positions */
     before = mlen;

@@ -643,7 +643,7 @@ static void test_png_files(void)
     char bad[96];
     snprintf(bad, sizeof bad, "%s/missing/x.png", dir);
     CHECK(rnd_scope_png(&sc, bad, err, sizeof err) == -1);
-    CHECK_HAS(err, "missing/x.png: cannot create a temporary file: No such file or directory");
+    CHECK_HAS(err, "missing/x.png: cannot create: No such file or directory");
     unlink(a);
     unlink(b);
     rmdir(dir);
