@@ -1349,7 +1349,7 @@ static const BlockType bt_tf = {
 
 /* The engine records the inputs; this block only checks the labels, trace
  * names and axis limits and names its input ports after the labels. */
-enum { SCOPE_INPUTS, SCOPE_TRACES, SCOPE_YMIN, SCOPE_YMAX, SCOPE_NP };
+enum { SCOPE_INPUTS, SCOPE_TRACES, SCOPE_YMIN, SCOPE_YMAX, SCOPE_TS, SCOPE_NP };
 static const ParamSpec scope_par[] = {
     { .name = "inputs", .kind = PK_STRLIST, .deflt = NULL, .shape = PS_SCALAR, .lo = NAN,
       .hi = NAN, .unit = "", .help = "plot labels, one plot and one input port (named by the "
@@ -1363,6 +1363,9 @@ static const ParamSpec scope_par[] = {
     { .name = "ymax", .kind = PK_EXPR, .deflt = "[]", .shape = PS_ANY, .lo = NAN, .hi = NAN,
       .unit = "", .help = "upper end of each plot's y axis (scalar or one per plot); [] or a "
       "NaN/null element: automatic" },
+    { .name = "sample_time", .kind = PK_EXPR, .deflt = "0", .shape = PS_SCALAR, .lo = 0,
+      .hi = NAN, .unit = "s", .help = "output interval: rows written at its multiples, "
+      "interpolated between the recorded steps; 0: every recorded step" },
 };
 _Static_assert(COUNT(scope_par) == SCOPE_NP, "Scope parameter table");
 

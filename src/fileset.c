@@ -201,7 +201,7 @@ int fs_lock_dir(const char *dir, int quiet, char *err, size_t errlen)
             return -1;
         }
         if (!quiet)
-            fprintf(stderr, "flange: %s: another flange is writing there; waiting for it\n", dir);
+            fprintf(stderr, "flange: %s: locked by another run writing there; waiting for it\n", dir);
         while (flock(fd, LOCK_EX) != 0) {
             if (errno != EINTR) {
                 rep_seterr(err, errlen, "%s: cannot lock the output folder: %s", dir,

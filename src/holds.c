@@ -32,6 +32,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "fileset.h"
 #include "report.h"
 
 /*---- Names ----*/
@@ -694,6 +695,8 @@ static const char holds_usage[] =
     "  code is then 1.  --drop removes every file of that label, --clear removes all.\n"
     "  -q, --quiet   no warnings or hints (the exit code still tells)\n";
 
+static int holds_change(const char *dir, const char *drop, int clear, DiagList *dl);
+
 int cmd_holds(int argc, char **argv)
 {
     const char *dir = NULL, *drop = NULL;
@@ -736,6 +739,23 @@ int cmd_holds(int argc, char **argv)
         return 1;
     }
     DiagList d = { .quiet_warn = quiet };
+    char err[512];
+    /* a change waits for a run writing into DIR, and the run for it */
+    int lock = drop || clear ? fs_lock_dir(dir, quiet, err, sizeof err) : -2;
+    if (lock == -1) {
+        rep_report(&d, 0, err);
+        return 1;
+    }
+    int rc = holds_change(dir, drop, clear, &d);
+    if (lock >= 0)
+        close(lock);
+    return rc;
+}
+
+/* The listing, --drop or --clear of cmd_holds; its exit code. */
+static int holds_change(const char *dir, const char *drop, int clear, DiagList *dl)
+{
+    DiagList d = *dl;
     char err[512];
     if (clear) {
         int n = 0;

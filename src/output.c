@@ -573,6 +573,7 @@ int out_write(const ScopeRec *s, int n, const char *dir, const OutOpts *o, DiagL
     } else if (rc == 0) {
         if (write_all(&fs, w, n, dir, o, &r, d) != 0) {
             fs_abort(&fs);
+            diag_hint(d, "nothing of this run was kept; the earlier files are as they were");
             rc = -1;
         } else if (fs_commit(&fs, err, sizeof err) != 0) {
             rep_report(d, 0, err);

@@ -142,7 +142,7 @@ int trace_resample(const ScopeRec *s, double ts, ScopeRec *out)
     }
     size_t i = 0;
     for (double k = k0; k <= k1; k++) {
-        double T = k * ts, Tc = fmin(fmax(T, t0), t1);
+        double T = k * ts + 0.0, Tc = fmin(fmax(T, t0), t1);     /* + 0.0: never -0 */
         while (i + 1 < s->n && s->t[i + 1] <= Tc)
             i++;
         const double *a = s->y + i * nc;

@@ -57,5 +57,111 @@ expect 0 "FIFO in holds/: the run goes on" -- timeout 20 $F run models/examples/
 has "FIFO in holds/" "Run 9.hold: warning: not a regular file (a FIFO)"
 expect 1 "FIFO in holds/: listing (a damaged set: exit 1)" -- timeout 20 $F holds "$T/ff"; has "FIFO in holds/: listing" "not a regular file (a FIFO)"
 
+# --- output size: a Scope's sample_time, and --max-rows keeping extremes
+SM=tests/fixtures/harden/sampled.json
+expect 0 "sampled run" -- $F run $SM -o "$T/sm" --no-png
+has "sampled run" "Sampled: 101 rows written of"
+rows=$(($(wc -l < "$T/sm/Sampled.csv") - 1))
+[ "$rows" = 101 ] && ok || bad "sample_time 0.01 over 1 s: $rows rows, expected 101"
+# rows at k * 0.01 exactly; Response = 1 - exp(-(t - 0.5) / 0.1) after the step at 0.5
+# and Wave = 2 sin(2 pi 37 t), to the recording's tolerance
+worst=$(awk -F, 'NR > 1 { k = NR - 2; dt = $1 - k * 0.01; if (dt < 0) dt = -dt;
+        r = $1 < 0.5 ? 0 : 1 - exp(-($1 - 0.5) / 0.1); er = $2 - r; if (er < 0) er = -er;
+        w = 2 * sin(2 * 3.141592653589793 * 37 * $1); ew = $3 - w; if (ew < 0) ew = -ew;
+        if (dt > mt) mt = dt; if (er > mr) mr = er; if (ew > mw) mw = ew }
+        END { printf "%g %g %g", mt, mr, mw }' "$T/sm/Sampled.csv")
+set -- $worst
+near "sample times are multiples of 0.01" "$1" 0 1e-12
+near "sampled Response against its closed form" "$2" 0 2e-3
+near "sampled Wave against its closed form" "$3" 0 2e-3
+full=$(($(wc -l < "$T/sm/Every step.csv") - 1))
+expect 0 "--max-rows" -- $F run $SM -o "$T/mr" --max-rows 600 --hold "Small"
+kept=$(($(wc -l < "$T/mr/Every step.csv") - 1))
+[ "$full" -gt 5000 ] && [ "$kept" -le 600 ] && [ "$kept" -ge 300 ] && ok || bad "--max-rows 600: $kept rows of $full"
+has "--max-rows" "Every step: $kept rows written of $full recorded (--max-rows: each time bucket's extremes kept)"
+for m in --max --min --argmax --argmin --final; do
+    a=$($F measure "$T/sm/Every step.csv" Wave $m); b=$($F measure "$T/mr/Every step.csv" Wave $m)
+    [ "$a" = "$b" ] && ok || bad "--max-rows keeps Wave $m: $b, the whole run $a"
+done
+for w in "0 0.1" "0.3 0.35" "0.7 0.9"; do
+    set -- $w
+    a=$($F measure "$T/sm/Every step.csv" Wave --max --from $1 --to $2); b=$($F measure "$T/mr/Every step.csv" Wave --max --from $1 --to $2)
+    near "--max-rows keeps the crests in [$1, $2]" "$b" "$a" 0.02
+done
+# the held set is what the CSV holds
+expect 0 "held set of a reduced run" -- $F holds "$T/mr"; has "held set of a reduced run" "$kept samples"
+expect 2 "--max-rows too small" -- $F run $SM --max-rows 3; has "--max-rows too small" "--max-rows needs a whole number of rows, 4 or more"
+expect 1 "--max-rows below a scope's extremes" -- $F run $SM -o "$T/mr2" --max-rows 5
+has "--max-rows below a scope's extremes" "scope 'Every step' has 2 traces; keeping the smallest and largest value of each needs at least 6 rows"
+lacks "--max-rows below: refused before simulating" "simulated in"
+expect 1 "negative sample_time" -- $F check $SM --set "Sampled.sample_time=-1"; has "negative sample_time" "sample_time"
+
+# --- a run's files are a set
+# the folder is locked while a run writes: a second waits
+mkdir -p "$T/lk"
+flock "$T/lk" sleep 2 &
+sleep 0.3
+expect 0 "a locked folder: the run waits" -- $F run models/examples/first_order.json -o "$T/lk"
+has "a locked folder: the run waits" "locked by another run writing there; waiting for it"
+wait
+[ -f "$T/lk/Scope.csv" ] && [ -f "$T/lk/Scope.png" ] && ok || bad "a locked folder: the run's files after the wait"
+# two runs into one folder at once: CSV and PNG from the same run, every time
+expect 0 "run A alone" -- $F run models/examples/first_order.json -o "$T/ra" --set "Lag.den=[1 1]"
+expect 0 "run B alone" -- $F run models/examples/first_order.json -o "$T/rb" --set "Lag.den=[3 1]"
+mixed=0
+for k in 1 2 3 4 5 6 7 8; do
+    $F run models/examples/first_order.json -o "$T/rab" -q --set "Lag.den=[1 1]" & pa=$!
+    $F run models/examples/first_order.json -o "$T/rab" -q --set "Lag.den=[3 1]" & pb=$!
+    wait $pa $pb
+    if cmp -s "$T/rab/Scope.csv" "$T/ra/Scope.csv"; then ref=ra
+    elif cmp -s "$T/rab/Scope.csv" "$T/rb/Scope.csv"; then ref=rb; else ref=none; fi
+    cmp -s "$T/rab/Scope.png" "$T/$ref/Scope.png" || mixed=$((mixed + 1))
+done
+[ $mixed = 0 ] && ok || bad "two runs into one folder: $mixed of 8 pairs left a CSV of one and a PNG of the other"
+# a run that fails while writing keeps the earlier set whole and leaves nothing new
+LONG=tests/fixtures/harden/long.json
+expect 0 "an earlier set" -- $F run $LONG -o "$T/keep" --hold "Run 1"
+cp -r "$T/keep" "$T/keep.before"
+expect 1 "a picture that cannot be drawn" -- $F run $LONG -o "$T/keep" --set "Lag.den=[1 1]" --size 200x100 --hold "Run 2"
+has "a picture that cannot be drawn" "too small"
+has "a picture that cannot be drawn" "nothing of this run was kept"
+diff -r "$T/keep" "$T/keep.before" > /dev/null && ok || bad "a failed run changed the earlier set: $(diff -rq "$T/keep" "$T/keep.before" | head -3)"
+# an 80-character label whose file name is three times as long: no longer fails after writing
+label=$(printf '%080d' 0 | tr 0 '*')
+expect 0 "an 80-character hold label" -- $F run models/examples/first_order.json -o "$T/lab" --no-png --hold "$label"
+[ -f "$T/lab/holds/$(printf '%080d' 0 | sed 's/0/%2A/g').hold" ] && ok || bad "the held file of an 80-character label"
+expect 1 "an 81-character hold label, refused before simulating" -- $F run models/examples/first_order.json -o "$T/lab2" --hold "${label}x"
+has "an 81-character hold label, refused before simulating" "a hold label has 1 to 80 characters, got 81"
+[ ! -e "$T/lab2" ] && ok || bad "a refused run made its output folder"
+# temporaries: removed on SIGINT, SIGTERM and SIGHUP (sent while one exists:
+# a large picture keeps the writing going); stale ones of dead processes swept
+tmps() { find "$1" -name '.flange-*' -o -name '.*.tmp*' 2>/dev/null | wc -l; }
+for sig in INT TERM HUP; do
+    rm -rf "$T/sig"
+    env --default-signal=INT,TERM,HUP $F run $LONG -o "$T/sig" -q --size 3000x2400 & p=$!
+    seen=0
+    for i in $(seq 1000); do [ "$(tmps "$T/sig")" != 0 ] && { seen=1; break; }; kill -0 $p 2>/dev/null || break; sleep 0.01; done
+    kill -$sig $p 2>/dev/null; wait $p 2>/dev/null; rc=$?
+    [ $seen = 1 ] && ok || bad "SIG$sig: no temporary seen while the run wrote"
+    [ $rc -gt 128 ] && ok || bad "SIG$sig: the run was not ended by the signal (exit $rc)"
+    [ "$(tmps "$T/sig")" = 0 ] && ok || bad "SIG$sig: temporaries left: $(ls -A "$T/sig" | tr '\n' ' ')"
+    [ ! -e "$T/sig/Scope.csv" ] && [ ! -e "$T/sig/Scope.png" ] && ok || bad "SIG$sig: a run ended while writing left part of its set"
+done
+mkdir -p "$T/st/holds"
+dead=999999999
+touch "$T/st/.flange-$dead-0.tmp" "$T/st/holds/.flange-$dead-3.tmp" "$T/st/.Scope.csv.tmp$dead.123.0" "$T/st/.flange-$$-0.tmp"
+expect 0 "a run sweeps stale temporaries" -- $F run models/examples/first_order.json -o "$T/st" --no-png
+[ ! -e "$T/st/.flange-$dead-0.tmp" ] && [ ! -e "$T/st/holds/.flange-$dead-3.tmp" ] && [ ! -e "$T/st/.Scope.csv.tmp$dead.123.0" ] && ok || bad "stale temporaries of a dead process left: $(ls -A "$T/st" "$T/st/holds")"
+[ -e "$T/st/.flange-$$-0.tmp" ] && ok || bad "a live process's temporary was removed"
+rm -f "$T/st/.flange-$$-0.tmp"
+# a SIGKILLed run's temporaries go with the next run
+rm -rf "$T/kl"
+$F run $LONG -o "$T/kl" -q --size 3000x2400 & p=$!
+for i in $(seq 1000); do [ "$(tmps "$T/kl")" != 0 ] && break; kill -0 $p 2>/dev/null || break; sleep 0.01; done
+kill -KILL $p 2>/dev/null; wait $p 2>/dev/null
+[ "$(tmps "$T/kl")" != 0 ] && ok || bad "SIGKILL: no temporary left to sweep (the test missed the writing)"
+expect 0 "the run after a SIGKILL" -- $F run models/examples/first_order.json -o "$T/kl" --no-png
+[ "$(tmps "$T/kl")" = 0 ] && ok || bad "temporaries of a killed run left after the next run: $(ls -A "$T/kl" | tr '\n' ' ')"
+
 echo "cli_harden: $pass passed, $fail failed"
 [ "$fail" = 0 ]

@@ -590,6 +590,106 @@ static void test_holds_checked(void)
     trace_free(&s[1]);
 }
 
+/* What is written of a recording: rows at multiples of a sample_time
+ * (exact on a piecewise-linear recording, the value after a jump), and a
+ * row budget that keeps every bucket's extremes. */
+static void test_reduce(void)
+{
+    ScopeRec s = { 0 };
+    s.path = strdup("Scope");
+    s.stem = strdup("Scope");
+    s.n_cols = 2;
+    s.col = calloc(2, sizeof *s.col);
+    s.col[0] = strdup("a");
+    s.col[1] = strdup("b");
+    s.n_plots = 2;
+    s.plot = calloc(2, sizeof *s.plot);
+    s.plot[0] = (ScopePlot){ strdup("a"), 0, 1, NAN, NAN };
+    s.plot[1] = (ScopePlot){ strdup("b"), 1, 1, NAN, NAN };
+    /* a = 3 t + 1 at uneven steps, jumping by 10 at t = 0.5; b = -t */
+    double t = 0.003;
+    while (t < 1.0) {
+        double row[2] = { 3 * t + 1 + (t >= 0.5 ? 10 : 0), -t };
+        if (t < 0.5 && t + 0.0137 >= 0.5) {
+            double r0[2] = { 3 * 0.5 + 1, -0.5 }, r1[2] = { 3 * 0.5 + 11, -0.5 };
+            trace_append(&s, t, row);
+            trace_append(&s, 0.5, r0);
+            trace_append(&s, 0.5, r1);
+            t = 0.5 + 0.0071;
+            continue;
+        }
+        trace_append(&s, t, row);
+        t += t < 0.5 ? 0.0137 : 0.0071;
+    }
+    ScopeRec r;
+    CHECK(trace_resample(&s, 0.1, &r) == 0);
+    /* 0.1 .. 0.9 lie inside [0.003, ~0.998] */
+    CHECK(r.n == 9);
+    for (size_t i = 0; i < r.n; i++) {
+        double ti = 0.1 * (double)(i + 1);
+        CHECK_NEAR(r.t[i], ti, 1e-15);
+        CHECK_NEAR(r.y[2 * i], 3 * ti + 1 + (ti >= 0.5 ? 10 : 0), 1e-12);
+        CHECK_NEAR(r.y[2 * i + 1], -ti, 1e-12);
+    }
+    CHECK(r.n_plots == 2 && strcmp(r.col[1], "b") == 0 && strcmp(r.stem, "Scope") == 0);
+    trace_free(&r);
+    /* 10^5 rows of noise with spikes: at most 1000 kept, the spikes among them */
+    ScopeRec big = { 0 };
+    big.path = strdup("Big");
+    big.stem = strdup("Big");
+    big.n_cols = 2;
+    big.col = calloc(2, sizeof *big.col);
+    big.col[0] = strdup("x");
+    big.col[1] = strdup("y");
+    unsigned long long q = 7;
+    size_t n = 100000, spike[3] = { 10007, 45678, 99001 };
+    for (size_t i = 0; i < n; i++) {
+        q = q * 6364136223846793005ull + 1442695040888963407ull;
+        double v = (double)(q >> 11) * 0x1p-53, row[2] = { v, -v };
+        for (int k = 0; k < 3; k++)
+            if (i == spike[k])
+                row[0] = 5 + k, row[1] = -7 - k;
+        trace_append(&big, 1e-5 * (double)i, row);
+    }
+    CHECK(trace_min_rows(&big) == 6);
+    CHECK(trace_decimate(&big, 1000, &r) == 0);
+    CHECK(r.n <= 1000 && r.n >= 500);
+    CHECK(r.t[0] == big.t[0] && r.t[r.n - 1] == big.t[n - 1]);
+    int found = 0;
+    for (size_t i = 0; i < r.n; i++)
+        for (int k = 0; k < 3; k++)
+            found += r.t[i] == big.t[spike[k]] && r.y[2 * i] == 5 + k && r.y[2 * i + 1] == -7 - k;
+    CHECK(found == 3);
+    /* every kept row is a recorded row, in order */
+    int ordered = 1;
+    for (size_t i = 1; i < r.n; i++)
+        ordered &= r.t[i] > r.t[i - 1];
+    CHECK(ordered);
+    trace_free(&r);
+    /* under budget: untouched */
+    CHECK(trace_decimate(&s, 100000, &r) == 0);
+    CHECK(r.n == s.n && memcmp(r.y, s.y, s.n * 2 * sizeof *s.y) == 0);
+    trace_free(&r);
+    /* out_write with a budget: the CSV within it */
+    char dir[256], p[300];
+    path(dir, sizeof dir, "reduced");
+    DiagList d = { .quiet_warn = 1 };
+    OutOpts o = { .png = 0, .t0 = NAN, .t1 = NAN, .max_rows = 300, .quiet = 1 };
+    CHECK(out_write(&big, 1, dir, &o, &d) == 0);
+    snprintf(p, sizeof p, "%s/Big.csv", dir);
+    ScopeRec back;
+    char err[512];
+    CHECK(trace_read_csv(p, &back, err, sizeof err) == 0);
+    CHECK(back.n <= 300 && back.n > 100);
+    trace_free(&back);
+    OutOpts o2 = { .png = 0, .t0 = NAN, .t1 = NAN, .max_rows = 5, .quiet = 1 };
+    d.out = fopen("/dev/null", "w");
+    CHECK(out_write(&big, 1, dir, &o2, &d) == -1);       /* 6 needed for two traces */
+    fclose(d.out);
+    trace_free(&s);
+    trace_free(&big);
+}
+
 int main(void)
 {
     snprintf(tmp, sizeof tmp, "/tmp/test_holds_XXXXXX");
@@ -603,6 +703,7 @@ int main(void)
     test_out_write();
     test_cmd_holds();
     test_holds_checked();
+    test_reduce();
     char cmd[128];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmp);
     if (system(cmd) != 0)
