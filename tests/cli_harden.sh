@@ -133,6 +133,22 @@ expect 0 "an 80-character hold label" -- $F run models/examples/first_order.json
 expect 1 "an 81-character hold label, refused before simulating" -- $F run models/examples/first_order.json -o "$T/lab2" --hold "${label}x"
 has "an 81-character hold label, refused before simulating" "a hold label has 1 to 80 characters, got 81"
 [ ! -e "$T/lab2" ] && ok || bad "a refused run made its output folder"
+# names and folders that cannot be written fail before the simulation
+mkdir -p "$T/pre/Scope.csv"
+expect 1 "a folder where a CSV goes" -- $F run $LONG -o "$T/pre"
+has "a folder where a CSV goes" "Scope.csv: error: scope 'Scope': a folder is where this file goes; it is not replaced"
+lacks "a folder where a CSV goes: before simulating" "simulated in"
+touch "$T/notadir"
+expect 1 "an output folder under a file" -- $F run $LONG -o "$T/notadir/out"
+has "an output folder under a file" "notadir: error: not a folder, so the output folder '$T/notadir/out' cannot be made in it"
+# -q: nothing but errors -- no cursor readings, no warnings, no hints
+mkdir -p "$T/q/holds"; echo "label: broken" > "$T/q/holds/broken.hold"
+expect 0 "-q" -- $F run models/examples/first_order.json -o "$T/q" -q --cursor 1
+[ ! -s "$T/out" ] && ok || bad "-q printed: $(head -c 200 "$T/out")"
+expect 0 "without -q" -- $F run models/examples/first_order.json -o "$T/q" --cursor 1
+has "without -q: the warning" "broken.hold: warning:"
+has "without -q: its hint" "hint: the set is left out"
+has "without -q: the readings" "Scope: cursor at t = 1 s"
 # temporaries: removed on SIGINT, SIGTERM and SIGHUP (sent while one exists:
 # a large picture keeps the writing going); stale ones of dead processes swept
 tmps() { find "$1" -name '.flange-*' -o -name '.*.tmp*' 2>/dev/null | wc -l; }

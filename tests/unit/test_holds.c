@@ -682,6 +682,20 @@ static void test_reduce(void)
     CHECK(trace_read_csv(p, &back, err, sizeof err) == 0);
     CHECK(back.n <= 300 && back.n > 100);
     trace_free(&back);
+    /* two scopes on one file: "A/B" and a scope named "A.B" */
+    ScopeRec two[2];
+    make_scope(&two[0], "A/B", 3, 1);
+    make_scope(&two[1], "A.B", 3, 1);
+    char *mb = NULL;
+    size_t ml = 0;
+    DiagList d2 = { open_memstream(&mb, &ml), 0, 0, 0 };
+    CHECK(out_check(two, 2, dir, &o, &d2) == -1);
+    fflush(d2.out);
+    CHECK_HAS(mb, "scopes 'A/B' and 'A.B' would both be written as A.B.csv");
+    fclose(d2.out);
+    free(mb);
+    trace_free(&two[0]);
+    trace_free(&two[1]);
     OutOpts o2 = { .png = 0, .t0 = NAN, .t1 = NAN, .max_rows = 5, .quiet = 1 };
     d.out = fopen("/dev/null", "w");
     CHECK(out_write(&big, 1, dir, &o2, &d) == -1);       /* 6 needed for two traces */
