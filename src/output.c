@@ -347,7 +347,9 @@ static char *join(const char *dir, const char *name, const char *ext)
 
 static int by_stem(const void *a, const void *b)
 {
-    return strcmp((*(const ScopeRec *const *)a)->stem, (*(const ScopeRec *const *)b)->stem);
+    const ScopeRec *x = *(const ScopeRec *const *)a, *y = *(const ScopeRec *const *)b;
+    int c = strcmp(x->stem, y->stem);
+    return c ? c : strcmp(x->path, y->path);
 }
 
 int out_check(const ScopeRec *s, int n, const char *dir, const OutOpts *o, DiagList *d)

@@ -691,7 +691,7 @@ static void test_reduce(void)
     DiagList d2 = { open_memstream(&mb, &ml), 0, 0, 0 };
     CHECK(out_check(two, 2, dir, &o, &d2) == -1);
     fflush(d2.out);
-    CHECK_HAS(mb, "scopes 'A/B' and 'A.B' would both be written as A.B.csv");
+    CHECK_HAS(mb, "scopes 'A.B' and 'A/B' would both be written as A.B.csv");
     fclose(d2.out);
     free(mb);
     trace_free(&two[0]);
