@@ -36,7 +36,20 @@ RENDER_CFLAGS = -fPIC $(shell pkg-config --cflags freetype2 2>/dev/null)
 
 UNIT_TESTS = $(patsubst tests/unit/%.c,$(B)/tests/%,$(wildcard tests/unit/test_*.c))
 
-.PHONY: all test unit demo bench deps clean san
+# `make install PREFIX=/usr/local DESTDIR=...`: the program, its renderer in
+# PREFIX/lib/flange (found there relative to PREFIX/bin/flange), a copy of
+# the font the pictures use (with its licence), the man page flange(1) made
+# from the --help texts, and bash completion.  `make uninstall` removes them.
+PREFIX  ?= /usr/local
+BINDIR   = $(PREFIX)/bin
+LIBDIR   = $(PREFIX)/lib/flange
+DATADIR  = $(PREFIX)/share/flange
+MANDIR   = $(PREFIX)/share/man/man1
+COMPDIR  = $(PREFIX)/share/bash-completion/completions
+FONT     = /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf
+FONT_LICENCE = /usr/share/doc/fonts-dejavu-core/copyright
+
+.PHONY: all test unit demo bench deps clean san install uninstall man
 all: $(B)/flange $(B)/libflange-render.so
 
 # Not position-independent: the static libraries would cost thousands of
@@ -88,6 +101,26 @@ demo: deps
 bench: deps
 	@$(MAKE) --no-print-directory all $(B)/bench_run $(B)/bench_render
 	@sh tests/bench.sh
+
+man: $(B)/flange.1
+$(B)/flange.1: $(B)/flange dist/mkman.sh
+	sh dist/mkman.sh $(B)/flange > $@.tmp && mv $@.tmp $@
+
+install: all $(B)/flange.1
+	@test -r $(FONT) || { echo "install: $(FONT) is missing: \`make deps\` installs fonts-dejavu-core" >&2; exit 1; }
+	install -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(LIBDIR) $(DESTDIR)$(DATADIR) $(DESTDIR)$(MANDIR) $(DESTDIR)$(COMPDIR)
+	install -m 755 $(B)/flange $(DESTDIR)$(BINDIR)/flange
+	install -m 644 $(B)/libflange-render.so $(DESTDIR)$(LIBDIR)/libflange-render.so
+	install -m 644 $(FONT) $(DESTDIR)$(DATADIR)/DejaVuSans.ttf
+	install -m 644 $(FONT_LICENCE) $(DESTDIR)$(DATADIR)/DejaVuSans.copyright
+	install -m 644 $(B)/flange.1 $(DESTDIR)$(MANDIR)/flange.1
+	install -m 644 dist/flange.bash $(DESTDIR)$(COMPDIR)/flange
+
+uninstall:
+	rm -f $(DESTDIR)$(BINDIR)/flange $(DESTDIR)$(LIBDIR)/libflange-render.so \
+	      $(DESTDIR)$(DATADIR)/DejaVuSans.ttf $(DESTDIR)$(DATADIR)/DejaVuSans.copyright \
+	      $(DESTDIR)$(MANDIR)/flange.1 $(DESTDIR)$(COMPDIR)/flange
+	rmdir $(DESTDIR)$(LIBDIR) $(DESTDIR)$(DATADIR) 2>/dev/null || true
 
 # Sanitizer run of the whole suite in a separate build tree.  Mesa's own
 # allocations that live until exit are not ours: tests/lsan.supp.

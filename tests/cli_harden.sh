@@ -179,5 +179,44 @@ kill -KILL $p 2>/dev/null; wait $p 2>/dev/null
 expect 0 "the run after a SIGKILL" -- $F run models/examples/first_order.json -o "$T/kl" --no-png
 [ "$(tmps "$T/kl")" = 0 ] && ok || bad "temporaries of a killed run left after the next run: $(ls -A "$T/kl" | tr '\n' ' ')"
 
+# --- make install / uninstall into a temporary DESTDIR
+D="$T/dest"; P=/opt/flange-test
+make -s --no-print-directory install B="$B" DESTDIR="$D" PREFIX=$P > "$T/out" 2>&1 && ok || { bad "make install"; sed 's/^/    /' "$T/out" | head; }
+for f in bin/flange lib/flange/libflange-render.so share/flange/DejaVuSans.ttf share/flange/DejaVuSans.copyright \
+         share/man/man1/flange.1 share/bash-completion/completions/flange; do
+    [ -f "$D$P/$f" ] && ok || bad "make install: $P/$f missing"
+done
+# the installed program finds its renderer and font relative to itself
+(cd "$T" && env -u FLANGE_RENDER -u FLANGE_FONT "$D$P/bin/flange" run "$OLDPWD/models/examples/first_order.json" -o "$T/inst" -q) && ok || bad "the installed flange does not run"
+sig=$(od -An -tx1 -N8 "$T/inst/Scope.png" 2>/dev/null | tr -d ' \n')
+[ "$sig" = "89504e470d0a1a0a" ] && ok || bad "the installed flange drew no picture"
+if command -v strace > /dev/null; then
+    strace -f -e trace=openat -o "$T/strace" env -u FLANGE_RENDER -u FLANGE_FONT "$D$P/bin/flange" run models/examples/first_order.json -o "$T/inst" -q
+    grep -q "$D$P/bin/../lib/flange/libflange-render.so" "$T/strace" && ok || bad "the installed flange did not load its own renderer"
+    grep -q "share/flange/DejaVuSans.ttf\", O_RDONLY) = [0-9]" "$T/strace" && ok || bad "the installed renderer did not open its own font"
+fi
+# the man page: valid roff, and every line of every --help in it
+groff -man -Tutf8 -ww "$D$P/share/man/man1/flange.1" 2> "$T/groff" > "$T/man.txt"
+[ ! -s "$T/groff" ] && ok || bad "groff warns about flange.1: $(head -n 3 "$T/groff")"
+missing=0
+for c in "" run check set blocks measure holds; do
+    $F $c --help | sed 's/[[:space:]]*$//' | grep -v '^$' | while IFS= read -r line; do
+        grep -qF -- "$(printf '%s' "$line" | sed 's/^ *//')" "$T/man.txt" || echo "$c: $line"
+    done
+done > "$T/missing"
+[ ! -s "$T/missing" ] && ok || bad "flange.1 lacks --help lines: $(head -n 3 "$T/missing")"
+# bash completion: commands, options, block names
+comp() { bash -c 'source "$1"; shift; COMP_WORDS=("$@"); COMP_CWORD=$((${#COMP_WORDS[@]} - 1)); _flange "$F"; printf "%s\n" "${COMPREPLY[@]}"' _ "$D$P/share/bash-completion/completions/flange" "$@"; }
+export F
+[ "$(comp flange "" | LC_ALL=C sort | tr '\n' ' ')" = "--help --version blocks check help holds measure run set " ] && ok || bad "completion of commands: $(comp flange "" | tr '\n' ' ')"
+comp flange run m.json --ma | grep -qx -- --max-rows && ok || bad "completion of run's options"
+comp flange measure x.csv T --ff | grep -qx -- --fft && ok || bad "completion of measure's options"
+[ "$(comp flange blocks Inert)" = Inertia ] && ok || bad "completion of block names: $(comp flange blocks Inert | tr '\n' ' ')"
+[ "$(comp flange blocks "" | wc -l)" = "$($F blocks | grep -c '^  [A-Za-z]')" ] && ok || bad "completion offers other than every block"
+[ "$(comp flange measure "$T/sm/Sampled.csv" W)" = Wave ] && ok || bad "completion of trace names"
+make -s --no-print-directory uninstall B="$B" DESTDIR="$D" PREFIX=$P > "$T/out" 2>&1 && ok || bad "make uninstall"
+left=$(find "$D" -type f | wc -l)
+[ "$left" = 0 ] && ok || bad "make uninstall left $left files: $(find "$D" -type f | head -n 3)"
+
 echo "cli_harden: $pass passed, $fail failed"
 [ "$fail" = 0 ]
