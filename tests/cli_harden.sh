@@ -154,7 +154,7 @@ has "without -q: the readings" "Scope: cursor at t = 1 s"
 tmps() { find "$1" -name '.flange-*' -o -name '.*.tmp*' 2>/dev/null | wc -l; }
 for sig in INT TERM HUP; do
     rm -rf "$T/sig"
-    env --default-signal=INT,TERM,HUP $F run $LONG -o "$T/sig" -q --size 3000x2400 & p=$!
+    env --default-signal=INT,TERM,HUP $F run $LONG -o "$T/sig" -q --size 2000x1500 & p=$!
     seen=0
     for i in $(seq 1000); do [ "$(tmps "$T/sig")" != 0 ] && { seen=1; break; }; kill -0 $p 2>/dev/null || break; sleep 0.01; done
     kill -$sig $p 2>/dev/null; wait $p 2>/dev/null; rc=$?
@@ -172,7 +172,7 @@ expect 0 "a run sweeps stale temporaries" -- $F run models/examples/first_order.
 rm -f "$T/st/.flange-$$-0.tmp"
 # a SIGKILLed run's temporaries go with the next run
 rm -rf "$T/kl"
-$F run $LONG -o "$T/kl" -q --size 3000x2400 & p=$!
+$F run $LONG -o "$T/kl" -q --size 2000x1500 & p=$!
 for i in $(seq 1000); do [ "$(tmps "$T/kl")" != 0 ] && break; kill -0 $p 2>/dev/null || break; sleep 0.01; done
 kill -KILL $p 2>/dev/null; wait $p 2>/dev/null
 [ "$(tmps "$T/kl")" != 0 ] && ok || bad "SIGKILL: no temporary left to sweep (the test missed the writing)"
