@@ -258,9 +258,9 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
             ScopeRec *r = &h->scope[n_contains];
             r->n = (size_t)strtoull(v, NULL, 10);
             r->path = get_value(colon + 1 + (colon[1] == ' '), le);
-            if (!data)
-                h->n_scope = n_contains + 1;
             n_contains++;
+            if (h->n_scope < n_contains)
+                h->n_scope = n_contains;          /* what held_free1 frees */
         } else if (key_is(p, le, "scope", &v)) {
             if (!data)
                 break;                       /* a listing needs only the head */
@@ -269,7 +269,6 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
                 return -1;
             }
             sc = &h->scope[++cur];
-            h->n_scope = cur + 1;
             char *path = get_value(v, le);
             if (cur >= n_contains || !path || !sc->path || strcmp(path, sc->path) != 0) {
                 rep_seterr(err, errlen, "%s:%d: scope '%s' is not the scope the head lists "
@@ -369,7 +368,7 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
         return -1;
     }
     for (int k = 0; data && k < h->n_scope; k++)
-        if (!h->scope[k].t && h->scope[k].n == 0 && !h->scope[k].col) {
+        if (!h->scope[k].col) {
             rep_seterr(err, errlen, "%s: scope '%s' has no data", file, h->scope[k].path);
             return -1;
         }

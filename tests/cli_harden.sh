@@ -143,7 +143,7 @@ expect 1 "an output folder under a file" -- $F run $LONG -o "$T/notadir/out"
 has "an output folder under a file" "notadir: error: not a folder, so the output folder '$T/notadir/out' cannot be made in it"
 # -q: nothing but errors -- no cursor readings, no warnings, no hints
 mkdir -p "$T/q/holds"; echo "label: broken" > "$T/q/holds/broken.hold"
-expect 0 "-q" -- $F run models/examples/first_order.json -o "$T/q" -q --cursor 1
+expect 0 "-q" -- env LSAN_OPTIONS="${LSAN_OPTIONS:+$LSAN_OPTIONS:}print_suppressions=0" $F run models/examples/first_order.json -o "$T/q" -q --cursor 1
 [ ! -s "$T/out" ] && ok || bad "-q printed: $(head -c 200 "$T/out")"
 expect 0 "without -q" -- $F run models/examples/first_order.json -o "$T/q" --cursor 1
 has "without -q: the warning" "broken.hold: warning:"
