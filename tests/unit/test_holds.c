@@ -593,19 +593,25 @@ static void test_holds_checked(void)
 /* What is written of a recording: rows at multiples of a sample_time
  * (exact on a piecewise-linear recording, the value after a jump), and a
  * row budget that keeps every bucket's extremes. */
+/* An empty scope `name` with traces a and b, one plot each. */
+static void two_traces(ScopeRec *s, const char *name, const char *a, const char *b)
+{
+    memset(s, 0, sizeof *s);
+    s->path = strdup(name);
+    s->stem = strdup(name);
+    s->n_cols = s->n_plots = 2;
+    s->col = calloc(2, sizeof *s->col);
+    s->col[0] = strdup(a);
+    s->col[1] = strdup(b);
+    s->plot = calloc(2, sizeof *s->plot);
+    s->plot[0] = (ScopePlot){ strdup(a), 0, 1, NAN, NAN };
+    s->plot[1] = (ScopePlot){ strdup(b), 1, 1, NAN, NAN };
+}
+
 static void test_reduce(void)
 {
-    ScopeRec s = { 0 };
-    s.path = strdup("Scope");
-    s.stem = strdup("Scope");
-    s.n_cols = 2;
-    s.col = calloc(2, sizeof *s.col);
-    s.col[0] = strdup("a");
-    s.col[1] = strdup("b");
-    s.n_plots = 2;
-    s.plot = calloc(2, sizeof *s.plot);
-    s.plot[0] = (ScopePlot){ strdup("a"), 0, 1, NAN, NAN };
-    s.plot[1] = (ScopePlot){ strdup("b"), 1, 1, NAN, NAN };
+    ScopeRec s;
+    two_traces(&s, "Scope", "a", "b");
     /* a = 3 t + 1 at uneven steps, jumping by 10 at t = 0.5; b = -t */
     double t = 0.003;
     while (t < 1.0) {
@@ -634,13 +640,8 @@ static void test_reduce(void)
     CHECK(r.n_plots == 2 && strcmp(r.col[1], "b") == 0 && strcmp(r.stem, "Scope") == 0);
     trace_free(&r);
     /* 10^5 rows of noise with spikes: at most 1000 kept, the spikes among them */
-    ScopeRec big = { 0 };
-    big.path = strdup("Big");
-    big.stem = strdup("Big");
-    big.n_cols = 2;
-    big.col = calloc(2, sizeof *big.col);
-    big.col[0] = strdup("x");
-    big.col[1] = strdup("y");
+    ScopeRec big;
+    two_traces(&big, "Big", "x", "y");
     unsigned long long q = 7;
     size_t n = 100000, spike[3] = { 10007, 45678, 99001 };
     for (size_t i = 0; i < n; i++) {

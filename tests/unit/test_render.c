@@ -367,6 +367,23 @@ static void test_far_zoom(void)
     rnd_layout_free(&L);
 }
 
+/* One plot of one trace, drawn: 0, or -1 (reported) with no image.  *c gets
+ * the trace's colour. */
+static int draw_one(const char *label, const double *t, const double *y, size_t n,
+                    double ymin, double ymax, RImg *im, RLayout *L, unsigned char c[3])
+{
+    RSeries s = { "trace", 0, 0, t, y, n };
+    RPlot p = { label, ymin, ymax, 1, &s };
+    RScope sc = { label, 1, &p, 0, 0, NAN, NAN, 0, { 0, 0 } };
+    char err[256] = "";
+    int rc = rnd_draw(&sc, im, L, err, sizeof err);
+    CHECK(rc == 0);
+    if (rc != 0)
+        fprintf(stderr, "  render failed: %s\n", err);
+    rnd_series_rgb(&p, 0, c, NULL);
+    return rc;
+}
+
 /* Every two consecutive samples are joined (issue 9: between two dense
  * stretches, two samples 0.1 s apart were left unjoined, so a capacitor
  * voltage seemed to jump): every pixel column between them has ink on the
@@ -383,17 +400,11 @@ static void test_no_gaps(void)
     }
     y[n1 - 1] = 0.8;
     y[n1] = -0.6;
-    RSeries s = { "v", 0, 0, t, y, n };
-    RPlot p = { "Voltage [V]", -1, 1, 1, &s };
-    RScope sc = { "gaps", 1, &p, 0, 0, NAN, NAN, 0, { 0, 0 } };
     RImg im;
     RLayout L;
-    char err[256] = "";
-    CHECK(rnd_draw(&sc, &im, &L, err, sizeof err) == 0);
-    if (!im.px)
-        return;
     unsigned char c[3];
-    rnd_series_rgb(&p, 0, c, NULL);
+    if (draw_one("Voltage [V]", t, y, n, -1, 1, &im, &L, c) != 0)
+        return;
     int x0 = (int)ceil(rnd_x(&L, 0.45)) + 1, x1 = (int)floor(rnd_x(&L, 0.55)) - 1, missing = 0;
     for (int x = x0; x <= x1; x++) {
         double tx = L.t0 + (x + 0.5 - L.box[0].area.x0) / (L.box[0].area.x1 - L.box[0].area.x0) *
@@ -426,14 +437,10 @@ static void test_steep_edge(void)
         t[i] = (double)i / (double)(n - 1);
         y[i] = fmax(-1, fmin(1, (t[i] - 0.53) * 100));
     }
-    RSeries s = { "edge", 0, 0, t, y, n };
-    RPlot p = { "Edge", -1.1, 1.1, 1, &s };
-    RScope sc = { "edge", 1, &p, 0, 0, NAN, NAN, 0, { 0, 0 } };
     RImg im;
     RLayout L;
-    char err[256] = "";
-    CHECK(rnd_draw(&sc, &im, &L, err, sizeof err) == 0);
-    if (!im.px)
+    unsigned char c[3];
+    if (draw_one("Edge", t, y, n, -1.1, 1.1, &im, &L, c) != 0)
         return;
     /* rows of the middle half of the edge (y from -0.5 to 0.5), away from
      * the grid lines, which would weigh in */
