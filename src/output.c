@@ -1,6 +1,9 @@
 /* output.c: after a run -- CSV per scope, the held set, cursor readings and
- * pictures.  Pictures come from libflange-render.so, opened with dlopen only
- * when one is wanted, so `flange run --no-png` never loads Mesa.
+ * pictures, each what the scope's sample_time and --max-rows leave of the
+ * recording, written as one set (fileset.h); and before the run, the checks
+ * that let everything that can fail in the writing fail first.  Pictures
+ * come from libflange-render.so, opened with dlopen only when one is
+ * wanted, so `flange run --no-png` never loads Mesa.
  * SPDX-License-Identifier: MIT */
 #include "output.h"
 

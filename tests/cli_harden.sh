@@ -105,6 +105,13 @@ expect 0 "a locked folder: the run waits" -- $F run models/examples/first_order.
 has "a locked folder: the run waits" "locked by another run writing there; waiting for it"
 wait
 [ -f "$T/lk/Scope.csv" ] && [ -f "$T/lk/Scope.png" ] && ok || bad "a locked folder: the run's files after the wait"
+# flange holds --drop takes the same lock
+expect 0 "a held set to drop" -- $F run models/examples/first_order.json -o "$T/lk" --no-png --hold "Run 1"
+flock "$T/lk" sleep 1 &
+sleep 0.3
+expect 0 "--drop waits for the lock" -- $F holds "$T/lk" --drop "Run 1"
+has "--drop waits for the lock" "locked by another run writing there; waiting for it"
+wait
 # two runs into one folder at once: CSV and PNG from the same run, every time
 expect 0 "run A alone" -- $F run models/examples/first_order.json -o "$T/ra" --set "Lag.den=[1 1]"
 expect 0 "run B alone" -- $F run models/examples/first_order.json -o "$T/rb" --set "Lag.den=[3 1]"
