@@ -186,7 +186,11 @@ kill -KILL $p 2>/dev/null; wait $p 2>/dev/null
 expect 0 "the run after a SIGKILL" -- $F run models/examples/first_order.json -o "$T/kl" --no-png
 [ "$(tmps "$T/kl")" = 0 ] && ok || bad "temporaries of a killed run left after the next run: $(ls -A "$T/kl" | tr '\n' ' ')"
 
-# --- make install / uninstall into a temporary DESTDIR
+# --- make install / uninstall into a temporary DESTDIR (of this tree's build only:
+# make would rebuild a build folder of other sources)
+if [ "$(cd "$B/.." 2>/dev/null && pwd)" != "$PWD" ]; then
+    echo "cli_harden: $B is not this tree's build: install not tested"
+else
 D="$T/dest"; P=/opt/flange-test
 make -s --no-print-directory install B="$B" DESTDIR="$D" PREFIX=$P > "$T/out" 2>&1 && ok || { bad "make install"; sed 's/^/    /' "$T/out" | head; }
 for f in bin/flange lib/flange/libflange-render.so share/flange/DejaVuSans.ttf share/flange/DejaVuSans.copyright \
@@ -224,6 +228,7 @@ comp flange measure x.csv T --ff | grep -qx -- --fft && ok || bad "completion of
 make -s --no-print-directory uninstall B="$B" DESTDIR="$D" PREFIX=$P > "$T/out" 2>&1 && ok || bad "make uninstall"
 left=$(find "$D" -type f | wc -l)
 [ "$left" = 0 ] && ok || bad "make uninstall left $left files: $(find "$D" -type f | head -n 3)"
+fi
 
 echo "cli_harden: $pass passed, $fail failed"
 [ "$fail" = 0 ]

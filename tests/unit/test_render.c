@@ -529,8 +529,13 @@ static void test_legend_place(void)
                 for (int j = 0; j < 3; j++)
                     m[j] = (unsigned char)(0.8 * 255 + 0.2 * c[j]);
                 for (int yy = lg.y0 + 2; yy < lg.y1 - 2; yy++)
-                    for (int xx = lg.x0 + 34; xx < lg.x1 - 2; xx++)
-                        seen += dist(px(&im, xx, yy), m) < 30;
+                    for (int xx = lg.x0 + 34; xx < lg.x1 - 2; xx++) {
+                        const unsigned char *q = px(&im, xx, yy);
+                        int lo = q[0] < q[1] ? q[0] : q[1], hi = q[0] > q[1] ? q[0] : q[1];
+                        lo = q[2] < lo ? q[2] : lo;
+                        hi = q[2] > hi ? q[2] : hi;
+                        seen += dist(q, m) < 30 && hi - lo >= 15;   /* tinted: not text */
+                    }
             }
             CHECK(seen > 5);
         }
