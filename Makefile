@@ -17,7 +17,8 @@ ENGINE_O = $(B)/src/diag.o $(B)/src/names.o $(B)/src/expr.o $(B)/src/expr_fn.o $
            $(B)/src/dgm_edit.o $(B)/src/compile.o $(B)/src/sched.o $(B)/src/blkctx.o \
            $(B)/src/netla.o $(B)/src/netla_util.o $(B)/src/net.o $(B)/src/net_topo.o \
            $(B)/src/sim.o $(B)/src/integ.o $(B)/src/stiff.o $(B)/src/trace.o $(B)/src/holds.o \
-           $(B)/src/measure.o $(B)/src/output.o $(B)/src/sweep.o $(B)/src/sweep_case.o \
+           $(B)/src/measure.o $(B)/src/meas_fit.o $(B)/src/output.o $(B)/src/report.o $(B)/src/fileset.o \
+           $(B)/src/sweep.o $(B)/src/sweep_case.o \
            $(B)/src/sweep_meas.o $(B)/src/sweep_out.o $(B)/src/sweep_mpi.o
 BLOCKS_O = $(B)/blocks/registry.o $(B)/blocks/signal.o $(B)/blocks/discrete.o \
            $(B)/blocks/sources.o $(B)/blocks/fromfile.o $(B)/blocks/rotational.o $(B)/blocks/translational.o \
@@ -45,7 +46,20 @@ MPICC   ?= mpicc
 MPI_DEB  = libopenmpi-dev openmpi-bin
 MPI_BIN  = $(if $(shell command -v $(MPICC) 2>/dev/null),$(B)/flange-mpi)
 
-.PHONY: all test unit demo bench deps clean san mpi
+# `make install PREFIX=/usr/local DESTDIR=...`: the program, its renderer in
+# PREFIX/lib/flange (found there relative to PREFIX/bin/flange), a copy of
+# the font the pictures use (with its licence), the man page flange(1) made
+# from the --help texts, and bash completion.  `make uninstall` removes them.
+PREFIX  ?= /usr/local
+BINDIR   = $(PREFIX)/bin
+LIBDIR   = $(PREFIX)/lib/flange
+DATADIR  = $(PREFIX)/share/flange
+MANDIR   = $(PREFIX)/share/man/man1
+COMPDIR  = $(PREFIX)/share/bash-completion/completions
+FONT     = /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf
+FONT_LICENCE = /usr/share/doc/fonts-dejavu-core/copyright
+
+.PHONY: all test unit demo bench deps clean san mpi install uninstall man
 all: $(B)/flange $(B)/libflange-render.so
 
 # Not position-independent: the static libraries would cost thousands of
@@ -107,7 +121,7 @@ deps:
 	@sh tests/deps.sh $(DEB_PKGS)
 
 unit: all $(UNIT_TESTS)
-	@sh tests/run_unit.sh $(UNIT_TESTS)
+	@sh tests/run_all.sh --unit $(UNIT_TESTS)
 
 test: deps
 	@$(MAKE) --no-print-directory all $(UNIT_TESTS) $(MPI_BIN)
@@ -120,6 +134,26 @@ demo: deps
 bench: deps
 	@$(MAKE) --no-print-directory all $(B)/bench_run $(B)/bench_render $(MPI_BIN)
 	@sh tests/bench.sh
+
+man: $(B)/flange.1
+$(B)/flange.1: $(B)/flange dist/mkman.sh
+	sh dist/mkman.sh $(B)/flange > $@.tmp && mv $@.tmp $@
+
+install: all $(B)/flange.1
+	@test -r $(FONT) || { echo "install: $(FONT) is missing: \`make deps\` installs fonts-dejavu-core" >&2; exit 1; }
+	install -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(LIBDIR) $(DESTDIR)$(DATADIR) $(DESTDIR)$(MANDIR) $(DESTDIR)$(COMPDIR)
+	install -m 755 $(B)/flange $(DESTDIR)$(BINDIR)/flange
+	install -m 644 $(B)/libflange-render.so $(DESTDIR)$(LIBDIR)/libflange-render.so
+	install -m 644 $(FONT) $(DESTDIR)$(DATADIR)/DejaVuSans.ttf
+	install -m 644 $(FONT_LICENCE) $(DESTDIR)$(DATADIR)/DejaVuSans.copyright
+	install -m 644 $(B)/flange.1 $(DESTDIR)$(MANDIR)/flange.1
+	install -m 644 dist/flange.bash $(DESTDIR)$(COMPDIR)/flange
+
+uninstall:
+	rm -f $(DESTDIR)$(BINDIR)/flange $(DESTDIR)$(LIBDIR)/libflange-render.so \
+	      $(DESTDIR)$(DATADIR)/DejaVuSans.ttf $(DESTDIR)$(DATADIR)/DejaVuSans.copyright \
+	      $(DESTDIR)$(MANDIR)/flange.1 $(DESTDIR)$(COMPDIR)/flange
+	rmdir $(DESTDIR)$(LIBDIR) $(DESTDIR)$(DATADIR) 2>/dev/null || true
 
 # Sanitizer run of the whole suite in a separate build tree.  Mesa's own
 # allocations that live until exit are not ours: tests/lsan.supp.

@@ -25,7 +25,6 @@
 #include <dirent.h>
 #include <errno.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -33,19 +32,8 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "output.h"
-
-static void seterr(char *err, size_t n, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-static void seterr(char *err, size_t n, const char *fmt, ...)
-{
-    if (!err || !n)
-        return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, n, fmt, ap);
-    va_end(ap);
-}
+#include "fileset.h"
+#include "report.h"
 
 /*---- Names ----*/
 
@@ -53,12 +41,12 @@ int holds_check_label(const char *label, char *err, size_t errlen)
 {
     size_t n = strlen(label);
     if (n == 0 || n > 80) {
-        seterr(err, errlen, "a hold label has 1 to 80 characters, got %zu", n);
+        rep_seterr(err, errlen, "a hold label has 1 to 80 characters, got %zu", n);
         return -1;
     }
     for (const unsigned char *p = (const unsigned char *)label; *p; p++)
         if (*p < 0x20 || *p == 0x7f || *p == '/') {
-            seterr(err, errlen, "a hold label may not contain '/' or control characters: '%s'",
+            rep_seterr(err, errlen, "a hold label may not contain '/' or control characters: '%s'",
                    label);
             return -1;
         }
@@ -127,20 +115,13 @@ static char *get_value(const char *p, const char *e)
 
 /*---- Saving ----*/
 
-int holds_save(const char *dir, const char *label, const ScopeRec *s, int n,
-               char *err, size_t errlen)
+char *holds_file(const char *dir, const char *label)
 {
-    if (holds_check_label(label, err, errlen) != 0)
-        return -1;
-    char *path = hold_path(dir, label);
-    char *buf = NULL;
-    size_t len = 0;
-    FILE *f = path ? open_memstream(&buf, &len) : NULL;
-    if (!f) {
-        free(path);
-        seterr(err, errlen, "%s: out of memory", dir);
-        return -1;
-    }
+    return hold_path(dir, label);
+}
+
+int holds_format(const char *label, const ScopeRec *s, int n, FILE *f)
+{
     char when[32];
     time_t now = time(NULL);
     struct tm tm;
@@ -173,10 +154,28 @@ int holds_save(const char *dir, const char *label, const ScopeRec *s, int n,
         fprintf(f, "data: %zu\n", r->n);
         bad = trace_csv_fprint(r, f) != 0;
     }
+    return bad || ferror(f) ? -1 : 0;
+}
+
+int holds_save(const char *dir, const char *label, const ScopeRec *s, int n,
+               char *err, size_t errlen)
+{
+    if (holds_check_label(label, err, errlen) != 0)
+        return -1;
+    char *path = hold_path(dir, label);
+    char *buf = NULL;
+    size_t len = 0;
+    FILE *f = path ? open_memstream(&buf, &len) : NULL;
+    if (!f) {
+        free(path);
+        rep_seterr(err, errlen, "%s: out of memory", dir);
+        return -1;
+    }
+    int bad = holds_format(label, s, n, f) != 0;
     bad |= fclose(f) != 0;
     int rc = -1;
     if (bad || !buf)
-        seterr(err, errlen, "%s: out of memory", path);
+        rep_seterr(err, errlen, "%s: out of memory", path);
     else
         rc = write_atomic(path, buf, len, err, errlen);
     free(buf);
@@ -202,41 +201,6 @@ void holds_free(HeldSet *sets, int n)
     for (int k = 0; k < n; k++)
         held_free1(&sets[k]);
     free(sets);
-}
-
-static char *slurp(const char *path, size_t *len)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    char *buf = NULL;
-    size_t cap = 0, n = 0;
-    for (;;) {
-        if (n + 65536 + 1 > cap) {
-            size_t nc = cap ? 2 * cap : 1 << 16;
-            char *b2 = realloc(buf, nc);
-            if (!b2) {
-                free(buf);
-                fclose(f);
-                return NULL;
-            }
-            buf = b2;
-            cap = nc;
-        }
-        size_t got = fread(buf + n, 1, cap - n - 1, f);
-        n += got;
-        if (got == 0)
-            break;
-    }
-    int bad = ferror(f);
-    fclose(f);
-    if (bad) {
-        free(buf);
-        return NULL;
-    }
-    buf[n] = 0;
-    *len = n;
-    return buf;
 }
 
 static int key_is(const char *p, const char *e, const char *key, const char **val)
@@ -276,37 +240,44 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
         } else if (key_is(p, le, "scopes", &v)) {
             declared = atoi(v);
             if (h->scope || declared < 0 || declared > 100000) {
-                seterr(err, errlen, "%s:%d: bad scope count", file, line);
+                rep_seterr(err, errlen, "%s:%d: bad scope count", file, line);
                 return -1;
             }
             h->scope = calloc((size_t)declared + 1, sizeof *h->scope);
             if (!h->scope) {
-                seterr(err, errlen, "%s: out of memory", file);
+                rep_seterr(err, errlen, "%s: out of memory", file);
                 return -1;
             }
         } else if (key_is(p, le, "contains", &v)) {
             char *colon = memchr(v, ':', (size_t)(le - v));
             if (declared < 0 || n_contains >= declared || !colon) {
-                seterr(err, errlen, "%s:%d: unexpected 'contains' line", file, line);
+                rep_seterr(err, errlen, "%s:%d: unexpected 'contains' line", file, line);
                 return -1;
             }
-            if (!data) {
-                ScopeRec *r = &h->scope[n_contains];
-                r->n = (size_t)strtoull(v, NULL, 10);
-                r->path = get_value(colon + 1 + (colon[1] == ' '), le);
-                h->n_scope = n_contains + 1;
-            }
+            /* the head's word on each scope, checked against its section */
+            ScopeRec *r = &h->scope[n_contains];
+            r->n = (size_t)strtoull(v, NULL, 10);
+            r->path = get_value(colon + 1 + (colon[1] == ' '), le);
             n_contains++;
+            if (h->n_scope < n_contains)
+                h->n_scope = n_contains;          /* what held_free1 frees */
         } else if (key_is(p, le, "scope", &v)) {
             if (!data)
                 break;                       /* a listing needs only the head */
             if (declared < 0 || cur + 1 >= declared) {
-                seterr(err, errlen, "%s:%d: more scopes than declared", file, line);
+                rep_seterr(err, errlen, "%s:%d: more scopes than declared", file, line);
                 return -1;
             }
             sc = &h->scope[++cur];
-            h->n_scope = cur + 1;
-            sc->path = get_value(v, le);
+            char *path = get_value(v, le);
+            if (cur >= n_contains || !path || !sc->path || strcmp(path, sc->path) != 0) {
+                rep_seterr(err, errlen, "%s:%d: scope '%s' is not the scope the head lists "
+                           "there ('%s'; a damaged file?)", file, line, path ? path : "?",
+                           cur < n_contains && sc->path ? sc->path : "none");
+                free(path);
+                return -1;
+            }
+            free(path);
         } else if (sc && key_is(p, le, "stem", &v)) {
             free(sc->stem);
             sc->stem = get_value(v, le);
@@ -320,7 +291,7 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
             /* the label follows the four numbers after exactly one blank */
             if (sscanf(v, "%d %d %39s %39s%n", &pl.col0, &pl.width, lo, hi, &used) != 4 ||
                 v + used >= le || v[used] != ' ') {
-                seterr(err, errlen, "%s:%d: bad plot line", file, line);
+                rep_seterr(err, errlen, "%s:%d: bad plot line", file, line);
                 return -1;
             }
             pl.ymin = strtod(lo, NULL);
@@ -329,7 +300,7 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
             ScopePlot *p2 = realloc(sc->plot, (size_t)(sc->n_plots + 1) * sizeof *p2);
             if (!p2 || !pl.label) {
                 free(pl.label);
-                seterr(err, errlen, "%s: out of memory", file);
+                rep_seterr(err, errlen, "%s: out of memory", file);
                 return -1;
             }
             sc->plot = p2;
@@ -340,9 +311,9 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
             if (trace_csv_parse(next, (size_t)(end - next), file, line + 1, &csv, &used, err,
                                 errlen) != 0)
                 return -1;
-            if (csv.n != rows) {
-                seterr(err, errlen, "%s:%d: %zu rows of data, %zu declared (a damaged file?)",
-                       file, line, csv.n, rows);
+            if (csv.n != rows || rows != sc->n) {
+                rep_seterr(err, errlen, "%s:%d: %zu rows of data, %zu declared (a damaged file?)",
+                       file, line, csv.n, rows != sc->n ? sc->n : rows);
                 trace_free(&csv);
                 return -1;
             }
@@ -352,7 +323,7 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
             for (int k = 0; k < sc->n_plots; k++)
                 if (sc->plot[k].col0 < 0 || sc->plot[k].width < 1 ||
                     sc->plot[k].col0 + sc->plot[k].width > csv.n_cols) {
-                    seterr(err, errlen, "%s: scope '%s': plot '%s' names columns the data "
+                    rep_seterr(err, errlen, "%s: scope '%s': plot '%s' names columns the data "
                            "does not have", file, sc->path, sc->plot[k].label);
                     trace_free(&csv);
                     return -1;
@@ -378,7 +349,7 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
             line++;
             continue;
         } else {
-            seterr(err, errlen, "%s:%d: unexpected line '%.*s'", file, line,
+            rep_seterr(err, errlen, "%s:%d: unexpected line '%.*s'", file, line,
                    (int)(le - p > 40 ? 40 : le - p), p);
             return -1;
         }
@@ -386,19 +357,19 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
         line++;
     }
     if (!h->label || !*h->label) {
-        seterr(err, errlen, "%s: no label (not a held set?)", file);
+        rep_seterr(err, errlen, "%s: no label (not a held set?)", file);
         return -1;
     }
     if (!h->created)
         h->created = strdup("?");
-    if (declared < 0 || (data && cur + 1 != declared)) {
-        seterr(err, errlen, "%s: %d of %d scope sections (a damaged file?)", file, cur + 1,
+    if (declared < 0 || n_contains != declared || (data && cur + 1 != declared)) {
+        rep_seterr(err, errlen, "%s: %d of %d scope sections (a damaged file?)", file, cur + 1,
                declared);
         return -1;
     }
     for (int k = 0; data && k < h->n_scope; k++)
-        if (!h->scope[k].t && h->scope[k].n == 0 && !h->scope[k].col) {
-            seterr(err, errlen, "%s: scope '%s' has no data", file, h->scope[k].path);
+        if (!h->scope[k].col) {
+            rep_seterr(err, errlen, "%s: scope '%s' has no data", file, h->scope[k].path);
             return -1;
         }
     return 0;
@@ -407,6 +378,64 @@ static int parse_held(const char *file, const char *text, size_t len, int data, 
 static int by_label(const void *a, const void *b)
 {
     return strverscmp(((const HeldSet *)a)->label, ((const HeldSet *)b)->label);
+}
+
+/* The label a file name stands for: %XX decoded, ".hold" taken off. */
+static char *label_of_file(const char *name)
+{
+    size_t n = strlen(name);
+    char *out = malloc(n + 1), *o = out;
+    if (!out)
+        return NULL;
+    if (n > 5 && strcmp(name + n - 5, ".hold") == 0)
+        n -= 5;
+    for (size_t i = 0; i < n; i++) {
+        unsigned hex;
+        if (name[i] == '%' && i + 2 < n + 1 && sscanf(name + i + 1, "%2x", &hex) == 1) {
+            *o++ = (char)hex;
+            i += 2;
+        } else {
+            *o++ = name[i];
+        }
+    }
+    *o = 0;
+    return out;
+}
+
+/* Is h in the file its label names? */
+static int canonical(const char *dir, const HeldSet *h)
+{
+    char *p = hold_path(dir, h->label);
+    int yes = p && strcmp(p, h->file) == 0;
+    free(p);
+    return yes;
+}
+
+/* Of sets with equal labels (adjacent after sorting) keep the one in the
+ * file its label names, or the first; warn about the others. */
+static int drop_duplicates(const char *dir, HeldSet *hs, int cnt, DiagList *d)
+{
+    int w = 0;
+    for (int i = 0; i < cnt;) {
+        int j = i + 1;
+        while (j < cnt && strcmp(hs[j].label, hs[i].label) == 0)
+            j++;
+        int keep = i;
+        for (int k = i; k < j; k++)
+            if (canonical(dir, &hs[k]))
+                keep = k;
+        for (int k = i; k < j; k++) {
+            if (k == keep)
+                continue;
+            diag_warn(d, hs[k].file, 0, 0, "held set '%s' is also in '%s'; this copy is left "
+                      "out", hs[k].label, hs[keep].file);
+            diag_hint(d, "remove one of the two files");
+            held_free1(&hs[k]);
+        }
+        hs[w++] = hs[keep];
+        i = j;
+    }
+    return w;
 }
 
 int holds_load(const char *dir, int data, const char *skip, HeldSet **sets, int *n,
@@ -429,80 +458,130 @@ int holds_load(const char *dir, int data, const char *skip, HeldSet **sets, int 
         return -1;
     }
     HeldSet *hs = NULL;
-    int cnt = 0, cap = 0;
+    int cnt = 0, cap = 0, rc = 0;
     struct dirent *de;
     while ((de = readdir(dp)) != NULL) {
         size_t nl = strlen(de->d_name);
         if (de->d_name[0] == '.' || nl <= 5 || strcmp(de->d_name + nl - 5, ".hold") != 0)
             continue;
         size_t pl = strlen(hdir) + nl + 2;
-        char *path = malloc(pl);
-        if (!path)
+        char *path = malloc(pl), *named = label_of_file(de->d_name);
+        HeldSet *h2 = cnt < cap ? hs : realloc(hs, (size_t)(cap = cap ? 2 * cap : 8) * sizeof *h2);
+        if (!path || !named || !h2) {
+            free(path);
+            free(named);
+            diag_err(d, dir, 0, 0, "out of memory reading the held sets");
+            rc = -1;
             break;
+        }
+        hs = h2;
         snprintf(path, pl, "%s/%s", hdir, de->d_name);
         size_t len = 0;
-        char *text = slurp(path, &len);
-        if (!text) {
-            diag_warn(d, path, 0, 0, "cannot read this held set: %s", strerror(errno));
-            free(path);
-            continue;
-        }
-        if (cnt == cap) {
-            HeldSet *h2 = realloc(hs, (size_t)(cap = cap ? 2 * cap : 8) * sizeof *h2);
-            if (!h2) {
-                free(text);
-                free(path);
-                break;
-            }
-            hs = h2;
-        }
         char err[512];
+        char *text = rep_read_file(path, &len, err, sizeof err);
         HeldSet h;
-        if (parse_held(path, text, len, data, &h, err, sizeof err) != 0) {
-            out_report(d, 1, err);
-            diag_hint(d, "the set is left out; `flange holds %s --drop LABEL` removes it", dir);
+        memset(&h, 0, sizeof h);
+        if (!text || parse_held(path, text, len, data != HOLDS_HEAD, &h, err, sizeof err) != 0) {
+            rep_report(d, 1, err);
+            diag_hint(d, "the set is left out; `flange holds %s --drop '%s'` removes it", dir,
+                      named);
             held_free1(&h);
         } else if (skip && strcmp(h.label, skip) == 0) {
             held_free1(&h);
         } else {
+            for (int k = 0; data == HOLDS_CHECK && k < h.n_scope; k++) {
+                ScopeRec *r = &h.scope[k];          /* checked: only the counts stay */
+                size_t rows = r->n;
+                char *p = r->path;
+                r->path = NULL;
+                trace_free(r);
+                r->path = p;
+                r->n = rows;
+            }
             hs[cnt++] = h;
         }
         free(text);
         free(path);
+        free(named);
     }
     closedir(dp);
     free(hdir);
-    if (cnt > 1)
+    if (cnt > 1) {
         qsort(hs, (size_t)cnt, sizeof *hs, by_label);
+        cnt = drop_duplicates(dir, hs, cnt, d);
+    }
+    if (rc != 0) {
+        holds_free(hs, cnt);
+        return -1;
+    }
     *sets = hs;
     *n = cnt;
     return 0;
 }
 
+/* Does the held file at path hold `label` (by its head)?  A file that
+ * cannot be read counts by its name alone. */
+static int holds_label(const char *path, const char *name, const char *label)
+{
+    size_t len;
+    char *text = rep_read_file(path, &len, NULL, 0);
+    HeldSet h;
+    memset(&h, 0, sizeof h);
+    int yes;
+    if (text && parse_held(path, text, len, 0, &h, NULL, 0) == 0) {
+        yes = strcmp(h.label, label) == 0;
+    } else {
+        char *named = label_of_file(name);
+        yes = named && strcmp(named, label) == 0;
+        free(named);
+    }
+    held_free1(&h);
+    free(text);
+    return yes;
+}
+
 int holds_drop(const char *dir, const char *label, char *err, size_t errlen)
 {
-    char *path = hold_path(dir, label);
-    if (!path) {
-        seterr(err, errlen, "%s: out of memory", dir);
+    size_t n = strlen(dir) + 8;
+    char *hd = malloc(n);
+    if (!hd) {
+        rep_seterr(err, errlen, "%s: out of memory", dir);
         return -1;
     }
-    int rc = unlink(path);
-    if (rc != 0) {
-        if (errno == ENOENT)
-            seterr(err, errlen, "%s: no held set '%s'", dir, label);
-        else
-            seterr(err, errlen, "%s: cannot remove: %s", path, strerror(errno));
-    } else {
-        size_t n = strlen(dir) + 8;
-        char *hd = malloc(n);
-        if (hd) {
-            snprintf(hd, n, "%s/holds", dir);
-            rmdir(hd);                       /* only when it is now empty */
-            free(hd);
+    snprintf(hd, n, "%s/holds", dir);
+    DIR *dp = opendir(hd);
+    int removed = 0, rc = 0;
+    struct dirent *de;
+    /* every file of that label: the one its name says, and copies */
+    while (dp && (de = readdir(dp)) != NULL) {
+        size_t nl = strlen(de->d_name);
+        if (de->d_name[0] == '.' || nl <= 5 || strcmp(de->d_name + nl - 5, ".hold") != 0)
+            continue;
+        size_t pl = n + nl + 2;
+        char *path = malloc(pl);
+        if (!path)
+            break;
+        snprintf(path, pl, "%s/%s", hd, de->d_name);
+        if (holds_label(path, de->d_name, label)) {
+            if (unlink(path) == 0) {
+                removed++;
+            } else {
+                rep_seterr(err, errlen, "%s: cannot remove: %s", path, strerror(errno));
+                rc = -1;
+            }
         }
+        free(path);
     }
-    free(path);
-    return rc == 0 ? 0 : -1;
+    if (dp)
+        closedir(dp);
+    if (removed)
+        rmdir(hd);                           /* only when it is now empty */
+    free(hd);
+    if (rc == 0 && removed == 0) {
+        rep_seterr(err, errlen, "%s: no held set '%s'", dir, label);
+        rc = -1;
+    }
+    return rc;
 }
 
 int holds_clear(const char *dir, int *count, char *err, size_t errlen)
@@ -520,7 +599,7 @@ int holds_clear(const char *dir, int *count, char *err, size_t errlen)
         free(hd);
         if (e == ENOENT)
             return 0;
-        seterr(err, errlen, "%s/holds: %s", dir, strerror(e));
+        rep_seterr(err, errlen, "%s/holds: %s", dir, strerror(e));
         return -1;
     }
     int rc = 0;
@@ -537,7 +616,7 @@ int holds_clear(const char *dir, int *count, char *err, size_t errlen)
         }
         snprintf(path, pl, "%s/%s", hd, de->d_name);
         if (unlink(path) != 0) {
-            seterr(err, errlen, "%s: cannot remove: %s", path, strerror(errno));
+            rep_seterr(err, errlen, "%s: cannot remove: %s", path, strerror(errno));
             rc = -1;
         } else if (count) {
             (*count)++;
@@ -608,14 +687,19 @@ int holds_report_stale(const HeldSet *sets, int n, const ScopeRec *cur, int n_cu
 /*---- flange holds ----*/
 
 static const char holds_usage[] =
-    "usage: flange holds DIR [--drop LABEL | --clear]\n"
+    "usage: flange holds DIR [-q] [--drop LABEL | --clear]\n"
     "  lists the held sets of output folder DIR (label, creation time, scopes and\n"
-    "  their sample counts); --drop removes one, --clear removes all\n";
+    "  their sample counts), each read whole and checked: a damaged set (cut short,\n"
+    "  altered) or a second copy of a label is reported and left out, and the exit\n"
+    "  code is then 1.  --drop removes every file of that label, --clear removes all.\n"
+    "  -q, --quiet   no warnings or hints (the exit code still tells)\n";
+
+static int holds_change(const char *dir, const char *drop, int clear, DiagList *dl);
 
 int cmd_holds(int argc, char **argv)
 {
     const char *dir = NULL, *drop = NULL;
-    int clear = 0;
+    int clear = 0, quiet = 0;
     for (int i = 0; i < argc; i++) {
         if (strcmp(argv[i], "-h") == 0 || strcmp(argv[i], "--help") == 0) {
             fputs(holds_usage, stdout);
@@ -628,7 +712,9 @@ int cmd_holds(int argc, char **argv)
             drop = argv[++i];
         } else if (strcmp(argv[i], "--clear") == 0) {
             clear = 1;
-        } else if (argv[i][0] == '-' && argv[i][1] == '-') {
+        } else if (strcmp(argv[i], "-q") == 0 || strcmp(argv[i], "--quiet") == 0) {
+            quiet = 1;
+        } else if (argv[i][0] == '-' && argv[i][1]) {
             fprintf(stderr, "flange holds: error: unknown option '%s'\n%s", argv[i], holds_usage);
             return 2;
         } else if (!dir) {
@@ -651,12 +737,29 @@ int cmd_holds(int argc, char **argv)
                 st_rc != 0 ? strerror(errno) : "not a directory");
         return 1;
     }
-    DiagList d = { 0 };
+    DiagList d = { .quiet_warn = quiet };
+    char err[512];
+    /* a change waits for a run writing into DIR, and the run for it */
+    int lock = drop || clear ? fs_lock_dir(dir, quiet, err, sizeof err) : -2;
+    if (lock == -1) {
+        rep_report(&d, 0, err);
+        return 1;
+    }
+    int rc = holds_change(dir, drop, clear, &d);
+    if (lock >= 0)
+        close(lock);
+    return rc;
+}
+
+/* The listing, --drop or --clear of cmd_holds; its exit code. */
+static int holds_change(const char *dir, const char *drop, int clear, DiagList *dl)
+{
+    DiagList d = *dl;
     char err[512];
     if (clear) {
         int n = 0;
         if (holds_clear(dir, &n, err, sizeof err) != 0) {
-            out_report(&d, 0, err);
+            rep_report(&d, 0, err);
             return 1;
         }
         printf("%s: removed %d held set%s\n", dir, n, n == 1 ? "" : "s");
@@ -667,10 +770,11 @@ int cmd_holds(int argc, char **argv)
             printf("%s: removed held set '%s'\n", dir, drop);
             return 0;
         }
-        out_report(&d, 0, err);
+        rep_report(&d, 0, err);
         HeldSet *hs;
         int n;
-        if (holds_load(dir, 0, NULL, &hs, &n, &d) == 0) {
+        DiagList dq = { .quiet_warn = 1 };       /* only the labels, for the hint */
+        if (holds_load(dir, HOLDS_HEAD, NULL, &hs, &n, &dq) == 0) {
             const char **lab = malloc((size_t)(n + 1) * sizeof *lab);
             for (int k = 0; lab && k < n; k++)
                 lab[k] = hs[k].label;
@@ -688,7 +792,7 @@ int cmd_holds(int argc, char **argv)
     }
     HeldSet *hs;
     int n;
-    if (holds_load(dir, 0, NULL, &hs, &n, &d) != 0)
+    if (holds_load(dir, HOLDS_CHECK, NULL, &hs, &n, &d) != 0)
         return 1;
     if (n == 0)
         printf("%s: no held sets\n", dir);
@@ -699,5 +803,5 @@ int cmd_holds(int argc, char **argv)
             printf("    %-40s %10zu samples\n", hs[k].scope[j].path, hs[k].scope[j].n);
     }
     holds_free(hs, n);
-    return 0;
+    return d.n_warn ? 1 : 0;
 }

@@ -27,6 +27,7 @@
 
 #include "dgm.h"
 #include "output.h"
+#include "report.h"
 #include "trace.h"
 
 static const char usage_sweep[] =
@@ -952,7 +953,7 @@ static int definition_file(const Coord *c, int resume, DiagList *d)
         }
         free(old);
     } else if (write_atomic(path, meta, strlen(meta), err, sizeof err) != 0) {
-        out_report(d, 0, err);
+        rep_report(d, 0, err);
         rc = -1;
     }
     free(meta);
@@ -1056,7 +1057,7 @@ static int coordinate(Opts *o, int mpi, int size, double t_cmd)
     char err[2048];
     int found = 0;
     if (o->resume && sw_table_load(&c.table, sw, c.path, &found, err, sizeof err) != 0) {
-        out_report(&d, 0, err);
+        rep_report(&d, 0, err);
         diag_hint(&d, "--resume needs the table of the same sweep; without --resume it is replaced");
         if (mpi)
             stop_ranks(size);

@@ -247,10 +247,15 @@ static int eval_window(const SwMeas *m, const double *t, const double *y, size_t
         v = meas_freq(t, y, n);
         reason = "has no oscillation in the window";
         break;
-    case SM_AMP:
-        v = meas_amp(t, y, n, m->arg);
-        reason = "is shorter than one period of that frequency in the window";
+    case SM_AMP: {
+        MeasAmpInfo info;
+        v = meas_amp(t, y, n, m->arg, &info);
+        reason = info.why == MEAS_ALIASED    ? "is sampled too coarsely for that frequency in the window"
+                 : info.why == MEAS_SINGULAR  ? "cannot tell that frequency from a constant in the window"
+                 : info.why == MEAS_NONFINITE ? "has non-finite values in the window"
+                                              : "is shorter than one period of that frequency in the window";
         break;
+    }
     case SM_CROSS:
         v = meas_cross(t, y, n, m->arg);
         reason = "does not cross that level in the window";

@@ -21,6 +21,7 @@
 #include <string.h>
 
 #include "output.h"
+#include "report.h"
 #include "render.h"
 #include "trace.h"
 
@@ -611,7 +612,7 @@ int sw_merge(const char *dir, int no_png, int quiet)
         snprintf(path, sizeof path, "%s/sweep.%d.csv", dir, sh[k].i);
         if (table_load(&t, NULL, sh[k].i, sh[k].n, path, &found, err, sizeof err) != 0 || !found) {
             if (found)
-                out_report(&d, 0, err);
+                rep_report(&d, 0, err);
             else
                 diag_err(&d, path, 0, 0, "missing: shard %d of %d has no table", sh[k].i, sh[k].n);
             rc = 1;
@@ -636,7 +637,7 @@ int sw_merge(const char *dir, int no_png, int quiet)
         text = meta_text(meta);
         snprintf(path, sizeof path, "%s/sweep.csv", dir);
         if (sw_table_write(&t, path, err, sizeof err) != 0) {
-            out_report(&d, 0, err);
+            rep_report(&d, 0, err);
             rc = 1;
         }
     }
@@ -647,7 +648,7 @@ int sw_merge(const char *dir, int no_png, int quiet)
     if (rc == 0) {
         snprintf(path, sizeof path, "%s/sweep.json", dir);
         if (write_atomic(path, text, strlen(text), err, sizeof err) != 0) {
-            out_report(&d, 0, err);
+            rep_report(&d, 0, err);
             rc = 1;
         }
     }
@@ -782,7 +783,7 @@ static int line_picture(json_t *meta, const SwTable *t, const Cells *c, int poin
     char err[1024];
     rc = draw(&sc, &st, path, err, sizeof err);
     if (rc != 0)
-        out_report(d, 0, err);
+        rep_report(d, 0, err);
 done:
     free(o);
     free(x);
@@ -833,7 +834,7 @@ static int heat_picture(json_t *meta, const SwTable *t, const Cells *c, long n0,
     char err[1024];
     rc = draw(&h, path, err, sizeof err);
     if (rc != 0)
-        out_report(d, 0, err);
+        rep_report(d, 0, err);
 done:
     free(xv);
     free(yv);

@@ -2,14 +2,14 @@
  * The CSV is `time,<heading>...` with RFC 4180 quoting of headings and
  * numbers in shortest round-trip form, so write -> read is bit-exact.
  * Messages put in `err` start with the file they are about: "FILE: ..." or
- * "FILE:LINE:COL: ..." (out_report in output.c turns them into diagnostics).
+ * "FILE:LINE:COL: ..." (rep_report in report.c turns them into diagnostics).
  * SPDX-License-Identifier: MIT */
 #include "trace.h"
 
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
-#include <stdarg.h>
+#include <search.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -17,17 +17,8 @@
 #include <time.h>
 #include <unistd.h>
 
-static void seterr(char *err, size_t n, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-static void seterr(char *err, size_t n, const char *fmt, ...)
-{
-    if (!err || !n)
-        return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, n, fmt, ap);
-    va_end(ap);
-}
+#include "fileset.h"
+#include "report.h"
 
 /*---- Samples ----*/
 
@@ -97,6 +88,153 @@ const char *trace_plot_of(const char *heading, char *buf, size_t n)
     memcpy(buf, heading, len);
     buf[len] = 0;
     return buf;
+}
+
+/*---- What is written of a recording ----*/
+
+/* s without its samples, every string its own. */
+static int copy_head(const ScopeRec *s, ScopeRec *o)
+{
+    memset(o, 0, sizeof *o);
+    o->path = s->path ? strdup(s->path) : NULL;
+    o->stem = s->stem ? strdup(s->stem) : NULL;
+    o->model = s->model ? strdup(s->model) : NULL;
+    o->plot = calloc((size_t)s->n_plots + 1, sizeof *o->plot);
+    o->col = calloc((size_t)s->n_cols + 1, sizeof *o->col);
+    o->sample_time = s->sample_time;
+    if ((s->path && !o->path) || (s->stem && !o->stem) || (s->model && !o->model) || !o->plot ||
+        !o->col)
+        goto fail;
+    for (int k = 0; k < s->n_plots; k++) {
+        o->plot[k] = s->plot[k];
+        o->plot[k].label = strdup(s->plot[k].label);
+        if (!o->plot[k].label)
+            goto fail;
+        o->n_plots = k + 1;
+    }
+    for (int k = 0; k < s->n_cols; k++) {
+        o->col[k] = strdup(s->col[k]);
+        if (!o->col[k])
+            goto fail;
+        o->n_cols = k + 1;
+    }
+    o->n_cols = s->n_cols;
+    return 0;
+fail:
+    trace_free(o);
+    return -1;
+}
+
+int trace_resample(const ScopeRec *s, double ts, ScopeRec *out)
+{
+    if (copy_head(s, out) != 0)
+        return -1;
+    if (s->n == 0 || !(ts > 0))
+        return 0;
+    size_t nc = (size_t)s->n_cols;
+    double t0 = s->t[0], t1 = s->t[s->n - 1];
+    /* the multiples of ts in [t0, t1], rounding forgiven by 1e-9 of ts */
+    double k0 = ceil(t0 / ts - 1e-9), k1 = floor(t1 / ts + 1e-9);
+    double *row = malloc((nc + 1) * sizeof *row);
+    if (!row) {
+        trace_free(out);
+        return -1;
+    }
+    size_t i = 0;
+    for (double k = k0; k <= k1; k++) {
+        double T = k * ts + 0.0, Tc = fmin(fmax(T, t0), t1);     /* + 0.0: never -0 */
+        while (i + 1 < s->n && s->t[i + 1] <= Tc)
+            i++;
+        const double *a = s->y + i * nc;
+        double u = i + 1 < s->n && s->t[i + 1] > s->t[i] ? (Tc - s->t[i]) / (s->t[i + 1] - s->t[i]) : 0;
+        for (size_t c = 0; c < nc; c++)
+            row[c] = u > 0 ? a[c] + u * (a[nc + c] - a[c]) : a[c];
+        if (trace_append(out, T, row) != 0) {
+            free(row);
+            trace_free(out);
+            return -1;
+        }
+    }
+    free(row);
+    return 0;
+}
+
+size_t trace_min_rows(const ScopeRec *s)
+{
+    return 2 * (size_t)(s->n_cols > 0 ? s->n_cols : 0) + 2;
+}
+
+/* Mark the rows kept with `buckets` buckets; how many. */
+static size_t pick_rows(const ScopeRec *s, size_t buckets, unsigned char *keep, size_t *ext)
+{
+    size_t n = s->n, nc = (size_t)s->n_cols;
+    double t0 = s->t[0], span = s->t[n - 1] - s->t[0];
+    memset(keep, 0, n);
+    keep[0] = keep[n - 1] = 1;
+    for (size_t b0 = 0, i = 0; i < n; b0 = i) {
+        /* the bucket of row b0: rows up to the next bucket's start */
+        size_t b = span > 0 ? (size_t)((s->t[b0] - t0) / span * (double)buckets) : 0;
+        if (b >= buckets)
+            b = buckets - 1;
+        double t_end = t0 + span * (double)(b + 1) / (double)buckets;
+        for (size_t c = 0; c < 2 * nc; c++)
+            ext[c] = (size_t)-1;
+        i = b0;
+        do {                                 /* row b0 always: rounding never stalls */
+            for (size_t c = 0; c < nc; c++) {
+                double v = s->y[i * nc + c];
+                if (v != v)
+                    continue;
+                if (ext[2 * c] == (size_t)-1 || v < s->y[ext[2 * c] * nc + c])
+                    ext[2 * c] = i;
+                if (ext[2 * c + 1] == (size_t)-1 || v > s->y[ext[2 * c + 1] * nc + c])
+                    ext[2 * c + 1] = i;
+            }
+            i++;
+        } while (i < n && (s->t[i] < t_end || b + 1 == buckets));
+        keep[b0] = keep[i - 1] = 1;
+        for (size_t c = 0; c < 2 * nc; c++)
+            if (ext[c] != (size_t)-1)
+                keep[ext[c]] = 1;
+    }
+    size_t m = 0;
+    for (size_t i = 0; i < n; i++)
+        m += keep[i];
+    return m;
+}
+
+int trace_decimate(const ScopeRec *s, size_t max_rows, ScopeRec *out)
+{
+    if (copy_head(s, out) != 0)
+        return -1;
+    size_t n = s->n, nc = (size_t)s->n_cols;
+    unsigned char *keep = malloc(n ? n : 1);
+    size_t *ext = malloc((2 * nc + 1) * sizeof *ext);
+    int rc = -1;
+    if (!keep || !ext)
+        goto done;
+    if (n <= max_rows || max_rows < trace_min_rows(s)) {
+        memset(keep, 1, n);
+    } else {
+        /* as many buckets as the budget allows: each holds at most
+         * trace_min_rows rows, usually far fewer, so try doubling */
+        size_t best = max_rows / trace_min_rows(s);
+        if (best < 1)
+            best = 1;
+        for (size_t b = 2 * best; b <= max_rows && pick_rows(s, b, keep, ext) <= max_rows; b *= 2)
+            best = b;
+        pick_rows(s, best, keep, ext);
+    }
+    for (size_t i = 0; i < n; i++)
+        if (keep[i] && trace_append(out, s->t[i], s->y + i * nc) != 0)
+            goto done;
+    rc = 0;
+done:
+    free(keep);
+    free(ext);
+    if (rc != 0)
+        trace_free(out);
+    return rc;
 }
 
 /*---- Numbers ----*/
@@ -315,37 +453,6 @@ int trace_csv_fprint(const ScopeRec *s, FILE *f)
     return ferror(f) ? -1 : 0;
 }
 
-/* mkdir -p; 0 or -1 with errno set. */
-static int make_dirs(const char *dir)
-{
-    if (!*dir)
-        return 0;
-    struct stat st;
-    if (stat(dir, &st) == 0)
-        return S_ISDIR(st.st_mode) ? 0 : (errno = ENOTDIR, -1);
-    char *p = strdup(dir);
-    if (!p)
-        return -1;
-    int rc = 0;
-    for (char *q = p + 1; ; q++) {
-        if (*q == '/' || *q == 0) {
-            char c = *q;
-            *q = 0;
-            if (mkdir(p, 0777) != 0 && errno != EEXIST) {
-                rc = -1;
-                break;
-            }
-            *q = c;
-            if (!c)
-                break;
-        }
-    }
-    free(p);
-    if (rc == 0 && (stat(dir, &st) != 0 || !S_ISDIR(st.st_mode)))
-        return errno = ENOTDIR, -1;
-    return rc;
-}
-
 /* An open temporary file next to its destination. */
 typedef struct Atomic {
     char *path, *tmp;
@@ -356,47 +463,36 @@ static int atomic_open(Atomic *a, const char *path, char *err, size_t errlen)
 {
     memset(a, 0, sizeof *a);
     const char *slash = strrchr(path, '/');
-    if (slash && slash > path) {
-        char *dir = strndup(path, (size_t)(slash - path));
-        int rc = dir ? make_dirs(dir) : -1;
-        int e = errno;
-        if (rc != 0) {
-            seterr(err, errlen, "%s: cannot create directory '%s': %s", path,
-                   dir ? dir : "?", strerror(e));
-            free(dir);
-            return -1;
-        }
+    char *dir = slash ? strndup(path, (size_t)(slash - path)) : strdup("");
+    if (!dir || fs_mkdirs(dir) != 0) {
+        int e = dir ? errno : ENOMEM;
+        rep_seterr(err, errlen, "%s: cannot create directory '%s': %s", path, dir ? dir : "?",
+                   strerror(e));
         free(dir);
+        return -1;
     }
     size_t n = strlen(path) + 64;
     a->tmp = malloc(n);
     a->path = strdup(path);
     if (!a->tmp || !a->path) {
-        seterr(err, errlen, "%s: out of memory", path);
+        rep_seterr(err, errlen, "%s: out of memory", path);
+        free(dir);
         goto fail;
     }
-    /* O_EXCL with a name unique to this process and moment; the kernel
-     * applies the umask to 0666, which mkstemp's 0600 would not */
-    int fd = -1;
-    struct timespec ts;
-    clock_gettime(CLOCK_REALTIME, &ts);
-    for (int attempt = 0; attempt < 100 && fd < 0; attempt++) {
-        size_t dl = slash ? (size_t)(slash - path) + 1 : 0;
-        snprintf(a->tmp, n, "%.*s.%s.tmp%ld.%ld.%d", (int)dl, path,
-                 slash ? slash + 1 : path, (long)getpid(), (long)ts.tv_nsec, attempt);
-        fd = open(a->tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-        if (fd < 0 && errno != EEXIST)
-            break;
-    }
+    /* the kernel applies the umask to 0666, which mkstemp's 0600 would not;
+     * the name is one fs_sweep knows (fileset.h) */
+    fs_tmp_name(a->tmp, n, dir, "tmp");
+    free(dir);
+    int fd = open(a->tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
     if (fd < 0) {
-        seterr(err, errlen, "%s: cannot create a temporary file: %s", path, strerror(errno));
+        rep_seterr(err, errlen, "%s: cannot create a temporary file: %s", path, strerror(errno));
         goto fail;
     }
     a->f = fdopen(fd, "w");
     if (!a->f) {
         close(fd);
         unlink(a->tmp);
-        seterr(err, errlen, "%s: %s", path, strerror(errno));
+        rep_seterr(err, errlen, "%s: %s", path, strerror(errno));
         goto fail;
     }
     return 0;
@@ -419,12 +515,12 @@ static int atomic_close(Atomic *a, int ok, char *err, size_t errlen)
     if (!ok) {
         fclose(a->f);
     } else if (fflush(a->f) != 0 || ferror(a->f)) {
-        seterr(err, errlen, "%s: cannot write: %s", a->path, strerror(errno));
+        rep_seterr(err, errlen, "%s: cannot write: %s", a->path, strerror(errno));
         fclose(a->f);
     } else if (fclose(a->f) != 0) {
-        seterr(err, errlen, "%s: cannot write: %s", a->path, strerror(errno));
+        rep_seterr(err, errlen, "%s: cannot write: %s", a->path, strerror(errno));
     } else if (rename(a->tmp, a->path) != 0) {
-        seterr(err, errlen, "%s: cannot replace: %s", a->path, strerror(errno));
+        rep_seterr(err, errlen, "%s: cannot replace: %s", a->path, strerror(errno));
     } else {
         rc = 0;
     }
@@ -443,7 +539,7 @@ int write_atomic(const char *path, const void *data, size_t len, char *err, size
         return -1;
     int ok = fwrite(data, 1, len, a.f) == len;
     if (!ok)
-        seterr(err, errlen, "%s: cannot write: %s", path, strerror(errno));
+        rep_seterr(err, errlen, "%s: cannot write: %s", path, strerror(errno));
     return atomic_close(&a, ok, err, errlen);
 }
 
@@ -452,7 +548,7 @@ int trace_write_csv(const ScopeRec *s, const char *dir, char *err, size_t errlen
     size_t n = strlen(dir) + strlen(s->stem) + 8;
     char *path = malloc(n);
     if (!path) {
-        seterr(err, errlen, "%s: out of memory", dir);
+        rep_seterr(err, errlen, "%s: out of memory", dir);
         return -1;
     }
     snprintf(path, n, "%s%s%s.csv", dir, *dir && dir[strlen(dir) - 1] != '/' ? "/" : "", s->stem);
@@ -461,7 +557,7 @@ int trace_write_csv(const ScopeRec *s, const char *dir, char *err, size_t errlen
     if (atomic_open(&a, path, err, errlen) == 0) {
         int ok = trace_csv_fprint(s, a.f) == 0;
         if (!ok)
-            seterr(err, errlen, "%s: cannot write: %s", path, strerror(errno));
+            rep_seterr(err, errlen, "%s: cannot write: %s", path, strerror(errno));
         rc = atomic_close(&a, ok, err, errlen);
     }
     free(path);
@@ -485,7 +581,7 @@ static char *read_field(Cur *c, int *eor, char *err, size_t errlen)
     size_t cap = 32, n = 0;
     char *out = malloc(cap);
     if (!out) {
-        seterr(err, errlen, "%s: out of memory", c->name);
+        rep_seterr(err, errlen, "%s: out of memory", c->name);
         return NULL;
     }
     const char *start = c->p;
@@ -494,7 +590,7 @@ static char *read_field(Cur *c, int *eor, char *err, size_t errlen)
         c->p++;
         for (;;) {
             if (c->p >= c->end) {
-                seterr(err, errlen, "%s:%d:%d: unterminated quoted field", c->name, line0,
+                rep_seterr(err, errlen, "%s:%d:%d: unterminated quoted field", c->name, line0,
                        col0);
                 free(out);
                 return NULL;
@@ -514,7 +610,7 @@ static char *read_field(Cur *c, int *eor, char *err, size_t errlen)
                 char *o2 = realloc(out, cap *= 2);
                 if (!o2) {
                     free(out);
-                    seterr(err, errlen, "%s: out of memory", c->name);
+                    rep_seterr(err, errlen, "%s: out of memory", c->name);
                     return NULL;
                 }
                 out = o2;
@@ -524,7 +620,7 @@ static char *read_field(Cur *c, int *eor, char *err, size_t errlen)
         if (c->p < c->end && *c->p == '\r')
             c->p++;
         if (c->p < c->end && *c->p != ',' && *c->p != '\n') {
-            seterr(err, errlen, "%s:%d:%d: text after a closing quote", c->name, c->line,
+            rep_seterr(err, errlen, "%s:%d:%d: text after a closing quote", c->name, c->line,
                    cur_col(c, c->p));
             free(out);
             return NULL;
@@ -541,7 +637,7 @@ static char *read_field(Cur *c, int *eor, char *err, size_t errlen)
             char *o2 = realloc(out, n + 1);
             if (!o2) {
                 free(out);
-                seterr(err, errlen, "%s: out of memory", c->name);
+                rep_seterr(err, errlen, "%s: out of memory", c->name);
                 return NULL;
             }
             out = o2;
@@ -563,45 +659,57 @@ static char *read_field(Cur *c, int *eor, char *err, size_t errlen)
 }
 
 /* Group columns into plots by plot label, in order of first appearance;
- * columns of one plot become adjacent (data permuted to match). */
+ * columns of one plot become adjacent (data permuted to match).  Labels are
+ * found by hash (glibc's hsearch_r), so a file of 10^5 columns takes no
+ * longer per column than one of ten. */
 static int group_plots(ScopeRec *s)
 {
     int nc = s->n_cols;
-    char **lab = calloc((size_t)nc + 1, sizeof *lab);
     int *plot_of = calloc((size_t)nc + 1, sizeof *plot_of);
     int *perm = calloc((size_t)nc + 1, sizeof *perm);
+    int *next = NULL;
     s->plot = calloc((size_t)nc + 1, sizeof *s->plot);
-    int rc = -1;
-    if (!lab || !plot_of || !perm || !s->plot)
+    struct hsearch_data ht;
+    memset(&ht, 0, sizeof ht);
+    int rc = -1, have_ht = 0;
+    if (!plot_of || !perm || !s->plot || !hcreate_r((size_t)nc + 16, &ht))
         goto done;
+    have_ht = 1;
     s->n_plots = 0;
     for (int k = 0; k < nc; k++) {
         size_t len = strlen(s->col[k]) + 1;
-        lab[k] = malloc(len);
-        if (!lab[k])
+        char *lab = malloc(len);
+        if (!lab)
             goto done;
-        trace_plot_of(s->col[k], lab[k], len);
-        int p = 0;
-        while (p < s->n_plots && strcmp(s->plot[p].label, lab[k]) != 0)
-            p++;
-        if (p == s->n_plots) {
-            s->plot[p].label = strdup(lab[k]);
-            if (!s->plot[p].label)
-                goto done;
+        trace_plot_of(s->col[k], lab, len);
+        ENTRY e = { lab, NULL }, *found = NULL;
+        if (!hsearch_r(e, FIND, &found, &ht) || !found) {
+            int p = s->n_plots;
+            s->plot[p].label = lab;             /* the table's key from now on */
             s->plot[p].ymin = s->plot[p].ymax = NAN;
             s->n_plots++;
+            e.data = (void *)(intptr_t)p;
+            if (!hsearch_r(e, ENTER, &found, &ht))
+                goto done;
+        } else {
+            free(lab);
         }
+        int p = (int)(intptr_t)found->data;
         plot_of[k] = p;
         s->plot[p].width++;
     }
+    /* each plot's first column, then every column to its place in order */
+    next = malloc(((size_t)s->n_plots + 1) * sizeof *next);
+    if (!next)
+        goto done;
     int pos = 0;
     for (int p = 0; p < s->n_plots; p++) {
-        s->plot[p].col0 = pos;
-        for (int k = 0; k < nc; k++)
-            if (plot_of[k] == p)
-                perm[pos++] = k;
+        s->plot[p].col0 = next[p] = pos;
+        pos += s->plot[p].width;
     }
     int identity = 1;
+    for (int k = 0; k < nc; k++)
+        perm[next[plot_of[k]]++] = k;
     for (int k = 0; k < nc; k++)
         identity &= perm[k] == k;
     if (!identity) {
@@ -626,9 +734,9 @@ static int group_plots(ScopeRec *s)
     }
     rc = 0;
 done:
-    for (int k = 0; lab && k < nc; k++)
-        free(lab[k]);
-    free(lab);
+    if (have_ht)
+        hdestroy_r(&ht);
+    free(next);
     free(plot_of);
     free(perm);
     return rc;
@@ -679,7 +787,7 @@ int trace_csv_parse(const char *text, size_t len, const char *name, int line0,
         c.p++;
     }
     if (c.p >= c.end) {
-        seterr(err, errlen, "%s: no header row (empty file)", name);
+        rep_seterr(err, errlen, "%s: no header row (empty file)", name);
         return -1;
     }
     int capc = 8, eor = 0;
@@ -687,7 +795,7 @@ int trace_csv_parse(const char *text, size_t len, const char *name, int line0,
     char *first = s->col ? read_field(&c, &eor, err, errlen) : NULL;
     if (!first) {
         if (!s->col)
-            seterr(err, errlen, "%s: out of memory", name);
+            rep_seterr(err, errlen, "%s: out of memory", name);
         goto fail;
     }
     free(first);                       /* the time column's heading: any name */
@@ -699,7 +807,7 @@ int trace_csv_parse(const char *text, size_t len, const char *name, int line0,
             char **c2 = realloc(s->col, (size_t)(capc *= 2) * sizeof *c2);
             if (!c2) {
                 free(h);
-                seterr(err, errlen, "%s: out of memory", name);
+                rep_seterr(err, errlen, "%s: out of memory", name);
                 goto fail;
             }
             s->col = c2;
@@ -709,7 +817,7 @@ int trace_csv_parse(const char *text, size_t len, const char *name, int line0,
     size_t nc = (size_t)s->n_cols;
     double *row = malloc((nc + 1) * sizeof *row);
     if (!row) {
-        seterr(err, errlen, "%s: out of memory", name);
+        rep_seterr(err, errlen, "%s: out of memory", name);
         goto fail;
     }
     while (c.p < c.end) {
@@ -742,14 +850,14 @@ int trace_csv_parse(const char *text, size_t len, const char *name, int line0,
                 goto fail;
             }
             if (k > nc) {
-                seterr(err, errlen, "%s:%d:%d: more fields than the %zu of the header row",
+                rep_seterr(err, errlen, "%s:%d:%d: more fields than the %zu of the header row",
                        name, line, (int)(fs - lp) + 1, nc + 1);
                 free(f);
                 free(row);
                 goto fail;
             }
             if (parse_num(f, &row[k]) != 0) {
-                seterr(err, errlen, "%s:%d:%d: not a number: '%.40s'", name, line,
+                rep_seterr(err, errlen, "%s:%d:%d: not a number: '%.40s'", name, line,
                        (int)(fs - lp) + 1, f);
                 free(f);
                 free(row);
@@ -759,24 +867,24 @@ int trace_csv_parse(const char *text, size_t len, const char *name, int line0,
             k++;
         }
         if (k != nc + 1) {
-            seterr(err, errlen, "%s:%d: %zu fields, the header row has %zu", name, line, k,
+            rep_seterr(err, errlen, "%s:%d: %zu fields, the header row has %zu", name, line, k,
                    nc + 1);
             free(row);
             goto fail;
         }
         if (isnan(row[0])) {
-            seterr(err, errlen, "%s:%d:1: time is not a number", name, line);
+            rep_seterr(err, errlen, "%s:%d:1: time is not a number", name, line);
             free(row);
             goto fail;
         }
         if (s->n > 0 && row[0] < s->t[s->n - 1]) {
-            seterr(err, errlen, "%s:%d:1: time goes backwards (%.17g after %.17g)", name,
+            rep_seterr(err, errlen, "%s:%d:1: time goes backwards (%.17g after %.17g)", name,
                    line, row[0], s->t[s->n - 1]);
             free(row);
             goto fail;
         }
         if (trace_append(s, row[0], row + 1) != 0) {
-            seterr(err, errlen, "%s: out of memory", name);
+            rep_seterr(err, errlen, "%s: out of memory", name);
             free(row);
             goto fail;
         }
@@ -786,7 +894,7 @@ int trace_csv_parse(const char *text, size_t len, const char *name, int line0,
         *used = len;
 done:
     if (group_plots(s) != 0) {
-        seterr(err, errlen, "%s: out of memory", name);
+        rep_seterr(err, errlen, "%s: out of memory", name);
         goto fail;
     }
     return 0;
@@ -798,38 +906,10 @@ fail:
 int trace_read_csv(const char *path, ScopeRec *s, char *err, size_t errlen)
 {
     memset(s, 0, sizeof *s);
-    FILE *f = fopen(path, "rb");
-    if (!f) {
-        seterr(err, errlen, "%s: cannot open: %s", path, strerror(errno));
+    size_t len;
+    char *text = rep_read_file(path, &len, err, errlen);
+    if (!text)
         return -1;
-    }
-    char *text = NULL;
-    size_t len = 0, cap = 0;
-    for (;;) {
-        if (len + 65536 > cap) {
-            size_t nc = cap ? 2 * cap : 1 << 16;
-            char *t2 = realloc(text, nc);
-            if (!t2) {
-                free(text);
-                fclose(f);
-                seterr(err, errlen, "%s: out of memory", path);
-                return -1;
-            }
-            text = t2;
-            cap = nc;
-        }
-        size_t got = fread(text + len, 1, cap - len, f);
-        len += got;
-        if (got == 0)
-            break;
-    }
-    int bad = ferror(f);
-    fclose(f);
-    if (bad) {
-        free(text);
-        seterr(err, errlen, "%s: read error", path);
-        return -1;
-    }
     int rc = trace_csv_parse(text, len, path, 1, s, NULL, err, errlen);
     free(text);
     if (rc != 0)
@@ -843,7 +923,7 @@ int trace_read_csv(const char *path, ScopeRec *s, char *err, size_t errlen)
     s->path = strndup(base, bl);
     if (!s->stem || !s->path) {
         trace_free(s);
-        seterr(err, errlen, "%s: out of memory", path);
+        rep_seterr(err, errlen, "%s: out of memory", path);
         return -1;
     }
     return 0;

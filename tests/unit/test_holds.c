@@ -13,6 +13,7 @@
 
 #include "holds.h"
 #include "output.h"
+#include "report.h"
 #include "trace.h"
 
 static char tmp[64];
@@ -308,7 +309,7 @@ static void test_holds(void)
     CHECK(n == 3);
     CHECK_HAS(msg + before, "broken.hold:9: warning: 1 rows of data, 3 declared (a damaged "
                             "file?)");
-    CHECK_HAS(msg + before, "--drop LABEL` removes it");
+    CHECK_HAS(msg + before, "--drop 'broken'` removes it");
     holds_free(h, n);
     CHECK(holds_drop(tmp, "broken", err, sizeof err) == 0);
 
@@ -411,13 +412,13 @@ static void test_out_write(void)
     OutOpts on = { .png = 0, .t0 = NAN, .t1 = NAN };
     CHECK(out_write(s, 1, d2, &on, &d) == -1);
     fflush(d.out);
-    CHECK_HAS(msg + before, "Scope.csv: error: cannot create directory");
+    CHECK_HAS(msg + before, "Scope.csv: error: not a folder, so the output folder '");
 
-    /* out_report places positions */
+    /* rep_report places positions */
     before = mlen;
-    out_report(&d, 0, "a.csv:3:7: not a number");
-    out_report(&d, 1, "b.hold:9: short");
-    out_report(&d, 0, "c.png: cannot write: No space left on device");
+    rep_report(&d, 0, "a.csv:3:7: not a number");
+    rep_report(&d, 1, "b.hold:9: short");
+    rep_report(&d, 0, "c.png: cannot write: No space left on device");
     fflush(d.out);
     CHECK_HAS(msg + before, "a.csv:3:7: error: not a number\n");
     CHECK_HAS(msg + before, "b.hold:9: warning: short\n");
@@ -464,6 +465,246 @@ static void test_cmd_holds(void)
     trace_free(&s);
 }
 
+/* cmd_holds with stdout and stderr captured; its exit code. */
+static int holds_run(int argc, char **argv, char *out, char *err, size_t n)
+{
+    char on[] = "/tmp/th_outXXXXXX", en[] = "/tmp/th_errXXXXXX";
+    int so = capture_begin(on);
+    fflush(stderr);
+    int fe = mkstemp(en), se = dup(2);
+    dup2(fe, 2);
+    close(fe);
+    int rc = cmd_holds(argc, argv);
+    fflush(stderr);
+    dup2(se, 2);
+    close(se);
+    capture_end(so, on, out, n);
+    FILE *f = fopen(en, "r");
+    size_t k = f ? fread(err, 1, n - 1, f) : 0;
+    err[k] = 0;
+    if (f)
+        fclose(f);
+    unlink(en);
+    return rc;
+}
+
+/* Cut the last `lines` lines off a file. */
+static void cut_lines(const char *rel, int lines)
+{
+    char p[256], text[1 << 15];
+    path(p, sizeof p, rel);
+    FILE *f = fopen(p, "r");
+    size_t len = f ? fread(text, 1, sizeof text, f) : 0;
+    if (f)
+        fclose(f);
+    long keep = (long)len - 1;
+    for (int k = 0; k < lines && keep > 0; keep--)
+        k += text[keep - 1] == '\n';
+    CHECK(len > 0 && truncate(p, keep + 1) == 0);
+}
+
+/* `flange holds` lists only what it has read whole and checked (issue 9: a
+ * truncated set and a duplicate were listed as healthy); -q is quiet. */
+static void test_holds_checked(void)
+{
+    ScopeRec s[2];
+    make_scope(&s[0], "Scope", 40, 1);
+    make_scope(&s[1], "Drive/Currents", 25, 2);
+    char dir[256], err[512], out[4096], msg[4096];
+    path(dir, sizeof dir, "chk");
+    CHECK(holds_save(dir, "Run 1", s, 2, err, sizeof err) == 0);
+    CHECK(holds_save(dir, "Run 2", s, 2, err, sizeof err) == 0);
+    CHECK(holds_save(dir, "Run 3", s, 1, err, sizeof err) == 0);
+    CHECK(holds_run(1, (char *[]){ dir }, out, msg, sizeof out) == 0);
+    CHECK(msg[0] == 0);
+    /* cut short in the last data section: the head still says 25 rows */
+    cut_lines("chk/holds/Run 2.hold", 3);
+    /* an altered number */
+    char p[256];
+    path(p, sizeof p, "chk/holds/Run 3.hold");
+    FILE *f = fopen(p, "r+");
+    CHECK(f && fseek(f, -8, SEEK_END) == 0 && fputc('x', f) != EOF);
+    if (f)
+        fclose(f);
+    /* a copy of Run 1 under another name */
+    char cmd[600];
+    snprintf(cmd, sizeof cmd, "cp '%s/holds/Run 1.hold' '%s/holds/Run 1 (copy).hold'", dir, dir);
+    CHECK(system(cmd) == 0);
+    int rc = holds_run(1, (char *[]){ dir }, out, msg, sizeof out);
+    CHECK(rc == 1);
+    CHECK_HAS(msg, "Run 2.hold:");
+    CHECK_HAS(msg, "rows of data, 25 declared (a damaged file?)");
+    CHECK_HAS(msg, "Run 3.hold:");
+    CHECK_HAS(msg, "not a number");
+    CHECK_HAS(msg, "--drop 'Run 3'` removes it");
+    CHECK_HAS(msg, "Run 1 (copy).hold: warning: held set 'Run 1' is also in");
+    CHECK_HAS(out, "Run 1   (created ");
+    CHECK(strstr(out, "Run 2") == NULL && strstr(out, "Run 3") == NULL);
+    CHECK(strstr(strstr(out, "Run 1") + 1, "Run 1   (") == NULL);     /* listed once */
+    /* quiet: no warnings and no hints; the exit code still tells */
+    rc = holds_run(2, (char *[]){ dir, "-q" }, out, msg, sizeof out);
+    CHECK(rc == 1 && msg[0] == 0);
+    CHECK_HAS(out, "Run 1   (created ");
+    /* the same in a run's picture path: held sets loaded with -q print nothing */
+    DiagList d = { .quiet_warn = 1 };
+    char *mb = NULL;
+    size_t ml = 0;
+    d.out = open_memstream(&mb, &ml);
+    HeldSet *h;
+    int n;
+    CHECK(holds_load(dir, HOLDS_DATA, NULL, &h, &n, &d) == 0);
+    fflush(d.out);
+    CHECK(n == 1 && d.n_warn == 3 && ml == 0);
+    holds_free(h, n);
+    fclose(d.out);
+    free(mb);
+    /* --drop removes every copy of the label, and a damaged file by its name */
+    rc = holds_run(3, (char *[]){ dir, "--drop", "Run 1" }, out, msg, sizeof out);
+    CHECK(rc == 0);
+    CHECK(!exists("chk/holds/Run 1.hold") && !exists("chk/holds/Run 1 (copy).hold"));
+    CHECK(holds_run(3, (char *[]){ dir, "--drop", "Run 3" }, out, msg, sizeof out) == 0);
+    CHECK(!exists("chk/holds/Run 3.hold"));
+    /* the head disagreeing with a section */
+    CHECK(holds_save(dir, "Run 4", s, 2, err, sizeof err) == 0);
+    path(p, sizeof p, "chk/holds/Run 4.hold");
+    f = fopen(p, "r+");
+    char text[8192];
+    size_t len = f ? fread(text, 1, sizeof text - 1, f) : 0;
+    text[len] = 0;
+    char *c = strstr(text, "contains: 40: Scope");
+    CHECK(c != NULL);
+    if (f && c) {
+        c[10] = '3';                                  /* "contains: 30: Scope" */
+        rewind(f);
+        fwrite(text, 1, len, f);
+    }
+    if (f)
+        fclose(f);
+    rc = holds_run(1, (char *[]){ dir }, out, msg, sizeof out);
+    CHECK(rc == 1);
+    CHECK_HAS(msg, "Run 4.hold:");
+    CHECK_HAS(msg, "40 rows of data, 30 declared");
+    /* a second unknown option style is a usage error */
+    CHECK(holds_run(2, (char *[]){ dir, "-x" }, out, msg, sizeof out) == 2);
+    trace_free(&s[0]);
+    trace_free(&s[1]);
+}
+
+/* What is written of a recording: rows at multiples of a sample_time
+ * (exact on a piecewise-linear recording, the value after a jump), and a
+ * row budget that keeps every bucket's extremes. */
+/* An empty scope `name` with traces a and b, one plot each. */
+static void two_traces(ScopeRec *s, const char *name, const char *a, const char *b)
+{
+    memset(s, 0, sizeof *s);
+    s->path = strdup(name);
+    s->stem = strdup(name);
+    s->n_cols = s->n_plots = 2;
+    s->col = calloc(2, sizeof *s->col);
+    s->col[0] = strdup(a);
+    s->col[1] = strdup(b);
+    s->plot = calloc(2, sizeof *s->plot);
+    s->plot[0] = (ScopePlot){ strdup(a), 0, 1, NAN, NAN };
+    s->plot[1] = (ScopePlot){ strdup(b), 1, 1, NAN, NAN };
+}
+
+static void test_reduce(void)
+{
+    ScopeRec s;
+    two_traces(&s, "Scope", "a", "b");
+    /* a = 3 t + 1 at uneven steps, jumping by 10 at t = 0.5; b = -t */
+    double t = 0.003;
+    while (t < 1.0) {
+        double row[2] = { 3 * t + 1 + (t >= 0.5 ? 10 : 0), -t };
+        if (t < 0.5 && t + 0.0137 >= 0.5) {
+            double r0[2] = { 3 * 0.5 + 1, -0.5 }, r1[2] = { 3 * 0.5 + 11, -0.5 };
+            trace_append(&s, t, row);
+            trace_append(&s, 0.5, r0);
+            trace_append(&s, 0.5, r1);
+            t = 0.5 + 0.0071;
+            continue;
+        }
+        trace_append(&s, t, row);
+        t += t < 0.5 ? 0.0137 : 0.0071;
+    }
+    ScopeRec r;
+    CHECK(trace_resample(&s, 0.1, &r) == 0);
+    /* 0.1 .. 0.9 lie inside [0.003, ~0.998] */
+    CHECK(r.n == 9);
+    for (size_t i = 0; i < r.n; i++) {
+        double ti = 0.1 * (double)(i + 1);
+        CHECK_NEAR(r.t[i], ti, 1e-15);
+        CHECK_NEAR(r.y[2 * i], 3 * ti + 1 + (ti >= 0.5 ? 10 : 0), 1e-12);
+        CHECK_NEAR(r.y[2 * i + 1], -ti, 1e-12);
+    }
+    CHECK(r.n_plots == 2 && strcmp(r.col[1], "b") == 0 && strcmp(r.stem, "Scope") == 0);
+    trace_free(&r);
+    /* 10^5 rows of noise with spikes: at most 1000 kept, the spikes among them */
+    ScopeRec big;
+    two_traces(&big, "Big", "x", "y");
+    unsigned long long q = 7;
+    size_t n = 100000, spike[3] = { 10007, 45678, 99001 };
+    for (size_t i = 0; i < n; i++) {
+        q = q * 6364136223846793005ull + 1442695040888963407ull;
+        double v = (double)(q >> 11) * 0x1p-53, row[2] = { v, -v };
+        for (int k = 0; k < 3; k++)
+            if (i == spike[k])
+                row[0] = 5 + k, row[1] = -7 - k;
+        trace_append(&big, 1e-5 * (double)i, row);
+    }
+    CHECK(trace_min_rows(&big) == 6);
+    CHECK(trace_decimate(&big, 1000, &r) == 0);
+    CHECK(r.n <= 1000 && r.n >= 500);
+    CHECK(r.t[0] == big.t[0] && r.t[r.n - 1] == big.t[n - 1]);
+    int found = 0;
+    for (size_t i = 0; i < r.n; i++)
+        for (int k = 0; k < 3; k++)
+            found += r.t[i] == big.t[spike[k]] && r.y[2 * i] == 5 + k && r.y[2 * i + 1] == -7 - k;
+    CHECK(found == 3);
+    /* every kept row is a recorded row, in order */
+    int ordered = 1;
+    for (size_t i = 1; i < r.n; i++)
+        ordered &= r.t[i] > r.t[i - 1];
+    CHECK(ordered);
+    trace_free(&r);
+    /* under budget: untouched */
+    CHECK(trace_decimate(&s, 100000, &r) == 0);
+    CHECK(r.n == s.n && memcmp(r.y, s.y, s.n * 2 * sizeof *s.y) == 0);
+    trace_free(&r);
+    /* out_write with a budget: the CSV within it */
+    char dir[256], p[300];
+    path(dir, sizeof dir, "reduced");
+    DiagList d = { .quiet_warn = 1 };
+    OutOpts o = { .png = 0, .t0 = NAN, .t1 = NAN, .max_rows = 300, .quiet = 1 };
+    CHECK(out_write(&big, 1, dir, &o, &d) == 0);
+    snprintf(p, sizeof p, "%s/Big.csv", dir);
+    ScopeRec back;
+    char err[512];
+    CHECK(trace_read_csv(p, &back, err, sizeof err) == 0);
+    CHECK(back.n <= 300 && back.n > 100);
+    trace_free(&back);
+    /* two scopes on one file: "A/B" and a scope named "A.B" */
+    ScopeRec two[2];
+    make_scope(&two[0], "A/B", 3, 1);
+    make_scope(&two[1], "A.B", 3, 1);
+    char *mb = NULL;
+    size_t ml = 0;
+    DiagList d2 = { open_memstream(&mb, &ml), 0, 0, 0 };
+    CHECK(out_check(two, 2, dir, &o, &d2) == -1);
+    fflush(d2.out);
+    CHECK_HAS(mb, "scopes 'A.B' and 'A/B' would both be written as A.B.csv");
+    fclose(d2.out);
+    free(mb);
+    trace_free(&two[0]);
+    trace_free(&two[1]);
+    OutOpts o2 = { .png = 0, .t0 = NAN, .t1 = NAN, .max_rows = 5, .quiet = 1 };
+    d.out = fopen("/dev/null", "w");
+    CHECK(out_write(&big, 1, dir, &o2, &d) == -1);       /* 6 needed for two traces */
+    fclose(d.out);
+    trace_free(&s);
+    trace_free(&big);
+}
+
 int main(void)
 {
     snprintf(tmp, sizeof tmp, "/tmp/test_holds_XXXXXX");
@@ -476,6 +717,8 @@ int main(void)
     test_holds();
     test_out_write();
     test_cmd_holds();
+    test_holds_checked();
+    test_reduce();
     char cmd[128];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmp);
     if (system(cmd) != 0)
