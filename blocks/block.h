@@ -70,6 +70,10 @@ enum {                              /* BlockType.flags                         *
     BT_SCOPE         = 1u << 4,     /* records its inputs (Scope)                  */
     BT_SUBSYSTEM     = 1u << 5,     /* expanded by the flattener, never compiled   */
     BT_REFERENCE     = 1u << 6,     /* its one physical port is the reference node */
+    BT_PURE          = 1u << 9,     /* outputs are a function of inputs, parameters,
+                                       modes and discrete states only (not of time or
+                                       continuous states): fed by discrete blocks, it
+                                       is evaluated only at their hits and at events */
     BT_GOTO          = 1u << 7,     /* Goto/From: the flattener joins them by their */
     BT_FROM          = 1u << 8,     /*   string parameter "tag" (compile.c)          */
 };

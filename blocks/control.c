@@ -89,14 +89,14 @@ static const BlockType bt_clarke = {
     .name = "Clarke", .family = "control",
     .help = "three-phase abc to [alpha beta], amplitude-invariant: alpha = 2/3 (a - b/2 - c/2), "
             "beta = (b - c)/sqrt(3)",
-    .in = abc_port, .n_in = 1, .out = ab_port, .n_out = 1, .flags = BT_FEEDTHROUGH,
+    .in = abc_port, .n_in = 1, .out = ab_port, .n_out = 1, .flags = BT_FEEDTHROUGH | BT_PURE,
     .output = clarke_output, .rate = clarke_rate,
 };
 
 static const BlockType bt_inv_clarke = {
     .name = "InverseClarke", .family = "control",
     .help = "[alpha beta] to three-phase abc: a = alpha, b = -alpha/2 + sqrt(3)/2 beta, c = -a - b",
-    .in = ab_port, .n_in = 1, .out = abc_port, .n_out = 1, .flags = BT_FEEDTHROUGH,
+    .in = ab_port, .n_in = 1, .out = abc_port, .n_out = 1, .flags = BT_FEEDTHROUGH | BT_PURE,
     .output = inv_clarke_output, .rate = inv_clarke_rate,
 };
 
@@ -104,14 +104,14 @@ static const BlockType bt_park = {
     .name = "Park", .family = "control",
     .help = "[alpha beta] to [d q] in the frame at angle theta (rad): d = alpha cos + beta sin, "
             "q = -alpha sin + beta cos",
-    .in = ab_theta_in, .n_in = 2, .out = dq_port, .n_out = 1, .flags = BT_FEEDTHROUGH,
+    .in = ab_theta_in, .n_in = 2, .out = dq_port, .n_out = 1, .flags = BT_FEEDTHROUGH | BT_PURE,
     .output = park_output, .rate = park_rate,
 };
 
 static const BlockType bt_inv_park = {
     .name = "InversePark", .family = "control",
     .help = "[d q] at angle theta (rad) to [alpha beta]: alpha = d cos - q sin, beta = d sin + q cos",
-    .in = dq_theta_in, .n_in = 2, .out = ab_port, .n_out = 1, .flags = BT_FEEDTHROUGH,
+    .in = dq_theta_in, .n_in = 2, .out = ab_port, .n_out = 1, .flags = BT_FEEDTHROUGH | BT_PURE,
     .output = inv_park_output, .rate = inv_park_rate,
 };
 

@@ -190,7 +190,7 @@ static const BlockType bt_minmax = {
     .help = "min or max of one input's elements, or element-wise over several inputs; "
             "changes of the selected input located as events",
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
-    .params = mm_par, .n_params = MM_NP, .flags = BT_FEEDTHROUGH,
+    .params = mm_par, .n_params = MM_NP, .flags = BT_FEEDTHROUGH | BT_PURE,
     .ports = mm_ports, .widths = mm_widths, .setup = mm_setup, .output = mm_output,
     .zc = mm_zc, .event = mm_event, .rate = mm_rate,
 };
@@ -236,7 +236,7 @@ static const BlockType bt_fcn = {
     .help = "y = an expression of the input vector u (u(1), u(2), ...) and model variables, "
             "compiled once",
     .in = port1, .n_in = 1, .out = y1_port, .n_out = 1,
-    .params = fcn_par, .n_params = FCN_NP, .flags = BT_FEEDTHROUGH,
+    .params = fcn_par, .n_params = FCN_NP, .flags = BT_FEEDTHROUGH | BT_PURE,
     .setup = fcn_setup, .output = fcn_output,
 };
 
@@ -435,7 +435,7 @@ static const BlockType bt_lookup1 = {
     .name = "Lookup1D", .family = "nonlinear",
     .help = "1-D table: linear interpolation of y over breakpoints x, per input element",
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
-    .params = l1_par, .n_params = L1_NP, .flags = BT_FEEDTHROUGH,
+    .params = l1_par, .n_params = L1_NP, .flags = BT_FEEDTHROUGH | BT_PURE,
     .ports = l1_ports, .setup = l1_setup, .output = l1_output, .zc = l1_zc, .event = l1_event,
     .rate = l1_rate,
 };
@@ -531,7 +531,7 @@ static const BlockType bt_lookup2 = {
     .name = "Lookup2D", .family = "nonlinear",
     .help = "2-D table: bilinear interpolation at (input 1 over x, input 2 over y), element-wise",
     .in = ports2, .n_in = 2, .out = port1, .n_out = 1,
-    .params = l2_par, .n_params = L2_NP, .flags = BT_FEEDTHROUGH,
+    .params = l2_par, .n_params = L2_NP, .flags = BT_FEEDTHROUGH | BT_PURE,
     .ports = l2_ports, .widths = l2_widths, .setup = l2_setup, .output = l2_output, .zc = l2_zc,
     .event = l2_event,
 };
@@ -624,7 +624,7 @@ static const BlockType bt_deadzone = {
     .help = "zero output inside [lower, upper], the input less the nearer end outside; corners "
             "located as events",
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
-    .params = dz_par, .n_params = DZ_NP, .flags = BT_FEEDTHROUGH,
+    .params = dz_par, .n_params = DZ_NP, .flags = BT_FEEDTHROUGH | BT_PURE,
     .ports = dz_ports, .setup = dz_setup, .output = dz_output, .zc = dz_zc, .event = dz_event,
     .rate = dz_rate,
 };
@@ -721,6 +721,7 @@ static const BlockType bt_relay = {
     .params = relay_par, .n_params = RELAY_NP,
     .ports = relay_ports, .setup = relay_setup, .init = relay_init, .output = relay_output,
     .zc = relay_zc, .event = relay_event,
+    .flags = BT_PURE,
 };
 
 /*==== RateLimiter ====*/
@@ -983,6 +984,7 @@ static const BlockType bt_logic = {
     .params = log_par, .n_params = LOG_NP,
     .ports = log_ports, .widths = log_widths, .setup = log_setup, .output = log_output,
     .event = log_event,
+    .flags = BT_PURE,
 };
 
 const BlockType *const nonlinear_blocks[] = {

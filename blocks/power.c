@@ -144,10 +144,9 @@ static int dev_event(const BlockCtx *c, const Dev *d, int p0, int mode, int gate
         if (past(c, p0 + PR_I, 1, tol_i(c, p0 + PR_I), 1))
             return M_OFF;
         return closed_ok && gate ? M_CLOSED : M_DIODE;
-    default:         /* closed: its gate off leaves the diode or nothing */
-        if (gate)
-            return M_CLOSED;
-        return blk_probe(c, p0 + PR_I) < -tol_i(c, p0 + PR_I) ? M_DIODE : M_OFF;
+    default:         /* closed: its gate off opens it; where the current then has no
+                      * other way, the network turns the diode on (net_event_check) */
+        return gate ? M_CLOSED : M_OFF;
     }
 }
 

@@ -46,14 +46,14 @@ static const BlockType sys_inport = {
     .name = "Inport", .family = "system",
     .help = "signal input terminal of a subsystem, named by the block's name",
     .in = term_in, .n_in = 1, .out = term_out, .n_out = 1,
-    .flags = BT_FEEDTHROUGH, .output = term_output, .rate = term_rate,
+    .flags = BT_FEEDTHROUGH | BT_PURE, .output = term_output, .rate = term_rate,
 };
 
 static const BlockType sys_outport = {
     .name = "Outport", .family = "system",
     .help = "signal output terminal of a subsystem, named by the block's name",
     .in = term_in, .n_in = 1, .out = term_out, .n_out = 1,
-    .flags = BT_FEEDTHROUGH, .output = term_output, .rate = term_rate,
+    .flags = BT_FEEDTHROUGH | BT_PURE, .output = term_output, .rate = term_rate,
 };
 
 static const BlockType sys_port = {

@@ -56,14 +56,14 @@ static const BlockType bt_goto = {
     .name = "Goto", .family = "routing",
     .help = "sends its input to the From blocks with the same tag in this subsystem",
     .in = port1, .n_in = 1,
-    .params = goto_par, .n_params = TAG_NP, .flags = BT_GOTO, .ports = tag_ports,
+    .params = goto_par, .n_params = TAG_NP, .flags = BT_GOTO | BT_PURE, .ports = tag_ports,
 };
 
 static const BlockType bt_from = {
     .name = "From", .family = "routing",
     .help = "outputs the signal of the Goto with the same tag in this subsystem",
     .out = port1, .n_out = 1,
-    .params = from_par, .n_params = TAG_NP, .flags = BT_FROM | BT_FEEDTHROUGH,
+    .params = from_par, .n_params = TAG_NP, .flags = BT_FROM | BT_FEEDTHROUGH | BT_PURE,
     .ports = from_ports, .output = copy_output, .rate = copy_rate,
 };
 
@@ -133,7 +133,7 @@ static const BlockType bt_selector = {
     .name = "Selector", .family = "routing",
     .help = "picks and reorders elements of its input vector",
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
-    .params = sel_par, .n_params = SEL_NP, .flags = BT_FEEDTHROUGH,
+    .params = sel_par, .n_params = SEL_NP, .flags = BT_FEEDTHROUGH | BT_PURE,
     .ports = sel_ports, .widths = sel_widths, .setup = sel_setup, .output = sel_output,
     .rate = sel_rate,
 };

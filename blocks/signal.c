@@ -128,7 +128,7 @@ static int gain_rate(BlockCtx *c)
 static const BlockType bt_gain = {
     .name = "Gain", .family = "signal", .help = "y = K .* u (element-wise gain)",
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
-    .params = gain_par, .n_params = GAIN_NP, .flags = BT_FEEDTHROUGH,
+    .params = gain_par, .n_params = GAIN_NP, .flags = BT_FEEDTHROUGH | BT_PURE,
     .widths = gain_widths, .setup = gain_setup, .output = gain_output, .rate = gain_rate,
 };
 
@@ -266,7 +266,7 @@ static const BlockType bt_sum = {
     .name = "Sum", .family = "signal",
     .help = "element-wise sum with signs (\"+-\"); one input: sum of its elements",
     .in = ports2, .n_in = 2, .out = port1, .n_out = 1,
-    .params = sum_par, .n_params = SUM_NP, .flags = BT_FEEDTHROUGH,
+    .params = sum_par, .n_params = SUM_NP, .flags = BT_FEEDTHROUGH | BT_PURE,
     .ports = sum_ports, .widths = ops_widths, .setup = ops_setup,
     .output = sum_output, .rate = sum_rate,
 };
@@ -347,7 +347,7 @@ static const BlockType bt_product = {
     .name = "Product", .family = "signal",
     .help = "element-wise product and quotient (\"**/\"); one input: product of its elements",
     .in = ports2, .n_in = 2, .out = port1, .n_out = 1,
-    .params = prod_par, .n_params = PROD_NP, .flags = BT_FEEDTHROUGH,
+    .params = prod_par, .n_params = PROD_NP, .flags = BT_FEEDTHROUGH | BT_PURE,
     .ports = prod_ports, .widths = ops_widths, .setup = ops_setup,
     .output = prod_output, .rate = prod_rate,
 };
@@ -455,7 +455,7 @@ static int mux_rate(BlockCtx *c)
 static const BlockType bt_mux = {
     .name = "Mux", .family = "signal", .help = "concatenates its inputs into one vector",
     .in = ports2, .n_in = 2, .out = port1, .n_out = 1,
-    .params = mux_par, .n_params = MUX_NP, .flags = BT_FEEDTHROUGH,
+    .params = mux_par, .n_params = MUX_NP, .flags = BT_FEEDTHROUGH | BT_PURE,
     .ports = mux_ports, .widths = mux_widths, .setup = mux_setup,
     .output = mux_output, .rate = mux_rate,
 };
@@ -528,7 +528,7 @@ static int demux_rate(BlockCtx *c)
 static const BlockType bt_demux = {
     .name = "Demux", .family = "signal", .help = "splits a vector into several outputs",
     .in = port1, .n_in = 1, .out = ports2, .n_out = 2,
-    .params = demux_par, .n_params = DEMUX_NP, .flags = BT_FEEDTHROUGH,
+    .params = demux_par, .n_params = DEMUX_NP, .flags = BT_FEEDTHROUGH | BT_PURE,
     .ports = demux_ports, .widths = demux_widths, .setup = demux_setup,
     .output = demux_output, .rate = demux_rate,
 };
@@ -642,7 +642,7 @@ static const BlockType bt_saturation = {
     .name = "Saturation", .family = "signal",
     .help = "limits its input to [lower, upper]; corners located as events",
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
-    .params = sat_par, .n_params = SAT_NP, .flags = BT_FEEDTHROUGH,
+    .params = sat_par, .n_params = SAT_NP, .flags = BT_FEEDTHROUGH | BT_PURE,
     .ports = sat_ports, .widths = sat_widths, .setup = sat_setup, .output = sat_output,
     .zc = sat_zc, .event = sat_event, .rate = sat_rate,
 };
@@ -800,7 +800,7 @@ static const BlockType bt_mathfn = {
     .help = "element-wise function: sin cos tan asin acos atan sinh cosh tanh exp log log10 "
             "sqrt square reciprocal abs sign",
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
-    .params = mf_par, .n_params = MF_NP, .flags = BT_FEEDTHROUGH,
+    .params = mf_par, .n_params = MF_NP, .flags = BT_FEEDTHROUGH | BT_PURE,
     .setup = mf_setup, .init = mf_init, .output = mf_output, .zc = mf_zc, .event = mf_event,
     .rate = mf_rate,
 };
@@ -881,6 +881,7 @@ static const BlockType bt_relop = {
     .params = rel_par, .n_params = REL_NP,
     .widths = rel_widths, .setup = rel_setup, .output = rel_output, .zc = rel_zc,
     .event = rel_event,
+    .flags = BT_PURE,
 };
 
 /*==== Switch: y = u1 where the criterion on u2 holds, else u3 ====*/
@@ -954,7 +955,7 @@ static const BlockType bt_sw = {
     .name = "Switch", .family = "signal",
     .help = "passes input 1 where the criterion on input 2 holds, else input 3",
     .in = ports3, .n_in = 3, .out = port1, .n_out = 1,
-    .params = sw_par, .n_params = SW_NP, .flags = BT_FEEDTHROUGH,
+    .params = sw_par, .n_params = SW_NP, .flags = BT_FEEDTHROUGH | BT_PURE,
     .widths = sw_widths, .setup = sw_setup, .output = sw_output, .zc = sw_zc,
     .event = sw_event,
 };

@@ -77,6 +77,7 @@ static const BlockType constant = {
     .name = "Constant", .family = "sources", .help = "constant signal (scalar or vector)",
     .out = out1, .n_out = 1, .params = const_par, .n_params = CONST_NP,
     .ports = const_ports, .widths = const_widths, .output = const_output, .rate = zero_rate,
+    .flags = BT_PURE,
 };
 
 /*---- Step: y = before for t < time, after from t = time on ----*/

@@ -1681,6 +1681,8 @@ void model_free(Model *m)
         free(b->path);
     }
     free(m->blk);
+    free(m->evonly);
+    sched_cache_free(m);
     for (int n = 0; n < m->n_net; n++)
         net_free(m->net[n]);
     free(m->net);

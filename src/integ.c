@@ -199,13 +199,24 @@ int integ_start(Run *r)
                   "integrates such stretches with BDF",
                   m->t, sp->lim_state >= 0 ? state_owner(m, sp->lim_state) : "?", -1 / sp->lim_re, sp->hstab);
     }
-    int ok;
+    /* a restart in the same method starts with the step it had reached:
+     * its own first-step estimate is cautious, and at a switching event (a
+     * PWM edge) the dynamics are what they were; the error test corrects it
+     * where they are not */
+    double hlast = 0;
+    int ok, same = r->mem && (r->mem == r->cv) == r->bdf;
+    if (same)
+        (r->bdf ? CVodeGetLastStep(r->mem, &hlast) : ERKStepGetLastStep(r->mem, &hlast));
     if (r->bdf) {
         ok = r->cv ? CVodeReInit(r->cv, m->t, r->y) == 0 : cv_create(r) == 0;
         r->mem = r->cv;
     } else {
         ok = r->erk ? ERKStepReInit(r->erk, sim_rhs, m->t, r->y) == 0 : erk_create(r) == 0;
         r->mem = r->erk;
+    }
+    if (ok && same && hlast > 0) {
+        double h = fmin(hlast, fmin(r->hmax, r->bdf ? INFINITY : r->hstab));
+        ok = (r->bdf ? CVodeSetInitStep(r->mem, h) : ERKStepSetInitStep(r->mem, h)) == 0;
     }
     if (!ok)
         diag_err(m->diag, m->file, 0, 0, "cannot %s the %s integrator at t = %.9g s",

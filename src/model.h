@@ -100,6 +100,8 @@ struct Model {
     int        need_rates;       /* a network topology uses input rates: the
                                     engine calls .rate callbacks after outputs */
     unsigned long gen;           /* evaluation count: probes are cached per value */
+    unsigned char *evonly;       /* per block: outputs change only at hits and events (sim.c) */
+    struct SchedCache *sched_cache;   /* orders by dependency signature (sched.c) */
     /* run statistics */
     long       n_steps, n_events, n_topologies, n_topo_hits, n_topo_evicted;
 };
@@ -115,6 +117,7 @@ Model *model_compile(Diagram *dg, const SetArg *set, int n_set, DiagList *d);
 void   model_free(Model *m);
 /* Re-sort after a network's input->output structure grew (a new topology). */
 int    model_resort(Model *m);
+void   sched_cache_free(Model *m);
 
 /*---- sched.c ----*/
 int    sched_sort(Model *m, DiagList *d);   /* 0, or -1 naming an algebraic loop */

@@ -9,6 +9,8 @@
 #ifndef FLANGE_NET_H
 #define FLANGE_NET_H
 
+#include <stdint.h>
+
 #include "model.h"
 
 struct Net {
@@ -79,7 +81,9 @@ void net_zc(Net *n, double *g);
  * for a changed topology, so that another pass switches them; when nothing
  * can take it up, an error names the elements.  Returns 1 if the topology
  * or the forced set changed, 0 if not, -1 on error (reported to m->diag,
- * naming the blocks and the time).  net_event_end clears the instant. */
+ * naming the blocks and the time); 2 when the topology changed which
+ * probes depend on which inputs (the blocks must be sorted again).
+ * net_event_end clears the instant. */
 void net_event_begin(Net *n);
 /* At the start of every pass: does the state fit the current topology?
  * Forces blocking elements as described; also, where no potential of a
@@ -89,6 +93,10 @@ void net_event_begin(Net *n);
 int  net_event_check(Net *n);
 int  net_retopo(Net *n, double *x);
 void net_event_end(Net *n);
+
+/* Which probes read which inputs in the current topology, hashed: the
+ * blocks' order depends on nothing else of it. */
+uint64_t net_deps(const Net *n);
 
 /* The topology cache, for the run's statistics. */
 typedef struct NetStats { long built, hits, evicted, cached; size_t bytes; } NetStats;

@@ -51,6 +51,7 @@ typedef struct Topo {
     unsigned char *undet;       /* per probe: reads a potential nothing decides */
     double  *Vphi;              /* nf x nphi: an orthonormal basis of them */
     int      inject;            /* some source drives a floating direction (Hf != 0) */
+    uint64_t deps;              /* which probes read which inputs, hashed */
     size_t   bytes;             /* memory held, for the cache's bound */
     unsigned long used;         /* last use, for least-recently-used eviction */
     struct Topo *next;          /* hash chain */
@@ -106,7 +107,9 @@ void net_gemv(const double *A, int rows, int cols, const double *x, double *y, i
 /*---- net_topo.c, for net.c ----*/
 
 void  net_fill_key(const Net *n, int *key);
-Topo *net_topo_get(Net *n, const char *when);   /* the modes in key, cached or built */
+/* The topology of the modes in key, cached or built; old_key: the modes
+ * before a switching instant, for messages (NULL at the start). */
+Topo *net_topo_get(Net *n, const int *old_key);
 void  net_full_state(const Net *n, const Topo *t, const double *x, const double *u, double *e, double *i);
 void  net_project(Net *n, const Topo *t, const double *e, const double *i, double *xs);
 void  net_topo_free_all(Net *n);

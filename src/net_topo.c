@@ -222,7 +222,8 @@ static void margin_rows(Net *n, Topo *t)
     t->nmarg = nm;
     t->marg = net_xcalloc((size_t)nm, sizeof *t->marg);
     t->me = net_xcalloc((size_t)nm * ne, sizeof *t->me);
-    memcpy(t->marg, nb->marg, (size_t)nm * sizeof *t->marg);
+    if (nm)
+        memcpy(t->marg, nb->marg, (size_t)nm * sizeof *t->marg);
     for (int k = 0; k < nm; k++)
         for (int a = 0; a < nb->npt; a++)
             if (nb->pt[a].probe == t->marg[k] && nb->pt[a].kind == 'e')
@@ -533,6 +534,8 @@ static int stamp_sys(Net *n, Stamp *st)
     return 0;
 }
 
+static uint64_t deps_hash(const Net *n, Topo *t);
+
 /* Stamp all elements in their current modes, reduce and cache.  NULL after
  * reporting an error (prefixed by `when`). */
 static Topo *topo_build(Net *n, const char *when)
@@ -574,12 +577,35 @@ static Topo *topo_build(Net *n, const char *when)
     memcpy(t->key, im->key, (size_t)im->nkey * sizeof *t->key);
     t->hash = key_hash(t->key, im->nkey);
     t->bytes = topo_size(n, t);
+    t->deps = deps_hash(n, t);
     hash_insert(im, t);
     m->n_topologies++;
     return t;
 }
 
-Topo *net_topo_get(Net *n, const char *when)
+static int row_depends(const Net *n, const Topo *t, int p, int k);
+
+/* Which probes read which inputs (the sort depends on nothing else of a
+ * topology), hashed. */
+static uint64_t deps_hash(const Net *n, Topo *t)
+{
+    const Impl *im = n->impl;
+    const Topo *keep = im->cur;
+    ((Impl *)im)->cur = t;
+    uint64_t h = 1469598103934665603u;
+    for (int p = 0; p < n->n_probe; p++)
+        for (int k = 1; k < n->nu; k++)
+            if (net_probe_depends(n, p, k)) {
+                h ^= (uint64_t)p * 1000003u + (uint64_t)k;
+                h *= 1099511628211u;
+            }
+    ((Impl *)im)->cur = (Topo *)keep;
+    return h;
+}
+
+static void changed_elems(const Net *n, const int *a, const int *b, char *buf, size_t len);
+
+Topo *net_topo_get(Net *n, const int *old_key)
 {
     Impl *im = n->impl;
     uint64_t h = key_hash(im->key, im->nkey);
@@ -589,8 +615,15 @@ Topo *net_topo_get(Net *n, const char *when)
             t = p;
     if (t)
         im->m->n_topo_hits++;
-    else if (!(t = topo_build(n, when)))
-        return NULL;
+    else {
+        char when[1200], who[1024];
+        if (old_key) {      /* for the messages of a new topology: when and who switched */
+            changed_elems(n, old_key, im->key, who, sizeof who);
+            snprintf(when, sizeof when, "at t = %.9g s, when %s switched: ", im->m->t, who);
+        }
+        if (!(t = topo_build(n, old_key ? when : NULL)))
+            return NULL;
+    }
     t->used = ++im->clock;
     if (cache_bytes_total > CACHE_BYTES) {
         Topo *keep = im->cur;
@@ -602,6 +635,12 @@ Topo *net_topo_get(Net *n, const char *when)
 }
 
 void net_cache_reset(void) { cache_bytes_total = 0; }
+
+uint64_t net_deps(const Net *n)
+{
+    const Topo *t = ((const Impl *)n->impl)->cur;
+    return t ? t->deps : 0;
+}
 
 /*---- state maps ----*/
 
@@ -1092,11 +1131,13 @@ static void msg_sys(const Net *n, NetSys *s)
  * inductive through value would jump, or a source drives a floating part,
  * force the blocking elements that take it up: 1.  Fits: 0.  Nothing can
  * take it up: -1, reported. */
-static int fit(Net *n, const char *when)
+static int fit(Net *n)
 {
     Impl *im = n->impl;
     const Topo *t = im->cur;
     Model *m = im->m;
+    char when[64];      /* for the messages */
+    snprintf(when, sizeof when, "at t = %.9g s: ", m->t);
     int nl = t->r.nl, nf = t->r.nf;
     need_inputs(n);
     if (t->inject) {
@@ -1224,25 +1265,21 @@ int net_retopo(Net *n, double *x)
     if (!old)
         return 0;
     net_fill_key(n, im->key);
-    char who[1024], when[1200];
     int changed = memcmp(im->key, old->key, (size_t)im->nkey * sizeof *im->key) != 0;
     if (changed) {
         double *xs = x + n->x_off;
         need_inputs(n);
         net_full_state(n, old, xs, im->u, im->e, im->i);
-        changed_elems(n, old->key, im->key, who, sizeof who);
-        snprintf(when, sizeof when, "at t = %.9g s, when %s switched: ", m->t, who);
-        Topo *t = net_topo_get(n, when);
+        Topo *t = net_topo_get(n, old->key);
         if (!t)
             return -1;
         /* capacitive part from now, inductive part from before the instant */
         net_project(n, t, im->e, im->snap ? im->i0 : im->i, xs);
         im->cur = t;
         m->gen++;
-    } else
-        snprintf(when, sizeof when, "at t = %.9g s: ", m->t);
-    if (!im->snap)
-        return changed;
+        if (t->deps != old->deps)
+            changed = 2;        /* which probes read which inputs changed: sort again */
+    }
     return changed;
 }
 
@@ -1253,8 +1290,6 @@ int net_event_check(Net *n)
     Model *m = im->m;
     if (!t || !im->snap)
         return 0;
-    char when[64];
-    snprintf(when, sizeof when, "at t = %.9g s: ", m->t);
     memset(im->forced, 0, (size_t)n->n_probe + 1);
     m->gen++;
     if (t->nphi) {
@@ -1270,7 +1305,7 @@ int net_event_check(Net *n)
             return 1;
         }
     }
-    int f = fit(n, when);
+    int f = fit(n);
     if (f < 0) {
         m->failed = 1;
         return -1;

@@ -4,6 +4,7 @@
  * the current topology); a loop of such dependencies is an algebraic loop.
  * Also which outputs have known time derivatives (rates).
  * SPDX-License-Identifier: MIT */
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -152,7 +153,57 @@ int sched_sort(Model *m, DiagList *d)
     return rc;
 }
 
-int model_resort(Model *m) { return sched_sort(m, m->diag); }
+/* The order depends on the topologies only through which probes read which
+ * inputs: orders already found are kept by that signature (a PWM-switched
+ * bridge meets a handful of them, thousands of times). */
+enum { SCHED_CACHE = 64 };
+
+struct SchedCache {
+    uint64_t key[SCHED_CACHE];
+    int *order[SCHED_CACHE];
+    int n, next;
+};
+
+void sched_cache_free(Model *m)
+{
+    struct SchedCache *c = m->sched_cache;
+    if (!c)
+        return;
+    for (int k = 0; k < c->n; k++)
+        free(c->order[k]);
+    free(c);
+    m->sched_cache = NULL;
+}
+
+int model_resort(Model *m)
+{
+    uint64_t key = 1469598103934665603u;
+    for (int n = 0; n < m->n_net; n++) {
+        key ^= net_deps(m->net[n]);
+        key *= 1099511628211u;
+    }
+    struct SchedCache *c = m->sched_cache;
+    if (!c && !(c = m->sched_cache = calloc(1, sizeof *c)))
+        return sched_sort(m, m->diag);
+    for (int k = 0; k < c->n; k++)
+        if (c->key[k] == key) {
+            memcpy(m->sched, c->order[k], (size_t)m->n_sched * sizeof *m->sched);
+            for (int j = 0; j < m->n_sched; j++)
+                m->blk[m->sched[j]].order = j;
+            return 0;
+        }
+    if (sched_sort(m, m->diag) != 0)
+        return -1;
+    int slot = c->n < SCHED_CACHE ? c->n++ : c->next++ % SCHED_CACHE;
+    free(c->order[slot]);
+    c->order[slot] = malloc((size_t)(m->n_sched + 1) * sizeof *c->order[slot]);
+    if (c->order[slot]) {
+        memcpy(c->order[slot], m->sched, (size_t)m->n_sched * sizeof *m->sched);
+        c->key[slot] = key;
+    } else
+        c->key[slot] = 0, c->n = slot;
+    return 0;
+}
 
 /*---- rates ----*/
 

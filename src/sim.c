@@ -38,7 +38,52 @@ static void eval_outputs_at(Model *m, int rates)
     }
 }
 
-static void eval_outputs(Model *m) { eval_outputs_at(m, m->need_rates); }
+/* Within a step (the right-hand side, roots, samples between steps) the
+ * blocks whose outputs only change at hits and events keep them. */
+static void eval_outputs(Model *m)
+{
+    m->gen++;
+    for (int k = 0; k < m->n_sched; k++) {
+        BlockCtx *b = &m->blk[m->sched[k]];
+        if (m->evonly[m->sched[k]])
+            continue;
+        blk_eval_outputs(m, b);
+        if (m->need_rates && b->type->rate)
+            b->type->rate(b);
+    }
+}
+
+/* Blocks whose outputs change only at sample hits and events: discrete
+ * blocks (they hold their outputs between hits), and pure functions
+ * (BT_PURE) of nothing else — a controller's algebra behind its sample
+ * and hold.  A fixed point: a block loses the mark when any input comes
+ * from a block without it. */
+static unsigned char *event_only(const Model *m)
+{
+    unsigned char *ev = calloc((size_t)m->n_blk + 1, 1);
+    if (!ev)
+        return NULL;
+    for (int i = 0; i < m->n_blk; i++) {
+        const BlockCtx *b = &m->blk[i];
+        int discrete = b->period > 0 && b->nx == 0;
+        ev[i] = !(b->type->flags & BT_PHYSICAL) && !(b->type->flags & BT_SCOPE) && b->nx == 0 &&
+                (discrete || (b->type->flags & BT_PURE));
+    }
+    for (int changed = 1; changed;) {
+        changed = 0;
+        for (int i = 0; i < m->n_blk; i++) {
+            const BlockCtx *b = &m->blk[i];
+            if (!ev[i] || b->period > 0)
+                continue;
+            for (int k = 0; k < b->n_in && ev[i]; k++)
+                if (b->in[k].src_blk >= 0 && !ev[b->in[k].src_blk]) {
+                    ev[i] = 0;
+                    changed = 1;
+                }
+        }
+    }
+    return ev;
+}
 
 static void eval_derivs(Model *m)
 {
@@ -152,51 +197,60 @@ static const char *changed_names(Model *m, const unsigned char *flag, char *buf,
 static int event_loop(Model *m)
 {
     unsigned char *flag = calloc((size_t)m->n_blk + 1, 1);
-    int rc = 0, pass;
+    int rc = flag ? 0 : -1, pass, clean = 0;
     for (int n = 0; n < m->n_net; n++)
         net_event_begin(m->net[n]);
-    for (pass = 0; pass < MAX_PASSES; pass++) {
+    for (pass = 0; pass < MAX_PASSES && rc == 0; pass++) {
         m->event_pass = pass;
-        eval_outputs_at(m, 1);
-        if (m->failed) {
-            rc = -1;
-            break;
-        }
-        int changed = 0;
+        m->gen++;
+        int changed = 0, retopo = 0, resort = 0;
         memset(flag, 0, (size_t)m->n_blk);
-        for (int n = 0; n < m->n_net && rc == 0; n++) {
-            rc = net_event_check(m->net[n]) < 0 ? -1 : 0;
-        }
-        if (rc)
-            break;
+        /* outputs in schedule order, a signal block's decision right after
+         * its output: a block that switches is evaluated again at once, so
+         * the blocks after it see the switch in this pass (a PWM edge and
+         * the bridge it gates settle in one pass) */
         for (int k = 0; k < m->n_sched; k++) {
             BlockCtx *b = &m->blk[m->sched[k]];
-            if (b->type->event && b->type->event(b)) {
+            blk_eval_outputs(m, b);
+            if (b->type->rate)
+                b->type->rate(b);
+            if (!(b->type->flags & BT_PHYSICAL) && b->type->event && b->type->event(b)) {
+                flag[m->sched[k]] = 1;
+                changed = 1;
+                m->gen++;       /* what networks read of it is read afresh */
+                blk_eval_outputs(m, b);
+                if (b->type->rate)
+                    b->type->rate(b);
+            }
+        }
+        if (m->failed)
+            rc = -1;
+        for (int n = 0; n < m->n_net && rc == 0; n++)
+            rc = net_event_check(m->net[n]) < 0 ? -1 : 0;
+        /* the physical elements decide on the network's values */
+        for (int k = 0; k < m->n_sched && rc == 0; k++) {
+            BlockCtx *b = &m->blk[m->sched[k]];
+            if ((b->type->flags & BT_PHYSICAL) && b->type->event && b->type->event(b)) {
                 flag[m->sched[k]] = 1;
                 changed = 1;
             }
         }
-        int retopo = 0;
-        for (int n = 0; n < m->n_net; n++) {
+        for (int n = 0; n < m->n_net && rc == 0; n++) {
             int r = net_retopo(m->net[n], m->x);
-            if (r < 0) {
-                rc = -1;
-                break;
-            }
-            retopo |= r;
+            rc = r < 0 ? -1 : 0;
+            retopo |= r > 0;
+            resort |= r > 1;
         }
-        if (rc || m->failed) {
+        if (rc == 0 && m->failed)
             rc = -1;
-            break;
-        }
-        if (retopo && model_resort(m) != 0) {
+        if (rc == 0 && resort && model_resort(m) != 0)
             rc = -1;
+        if (rc == 0 && !changed && !retopo) {
+            clean = 1;
             break;
         }
-        if (!changed && !retopo)
-            break;
     }
-    if (rc == 0 && pass == MAX_PASSES) {
+    if (rc == 0 && !clean) {
         char names[2048];
         diag_err(m->diag, m->file, 0, 0, "chattering at t = %.9g s: %s keep switching at this instant",
                  m->t, changed_names(m, flag, names, sizeof names));
@@ -206,8 +260,6 @@ static int event_loop(Model *m)
     m->event_pass = 0;
     for (int n = 0; n < m->n_net; n++)
         net_event_end(m->net[n]);
-    if (rc == 0)
-        eval_outputs_at(m, 1);
     free(flag);
     m->n_events++;
     return m->failed ? -1 : rc;
@@ -255,7 +307,7 @@ static int process_instant(Model *m)
         }
     }
     if (any) {
-        eval_outputs(m);
+        eval_outputs_at(m, m->need_rates);
         for (int i = 0; i < m->n_blk; i++) {
             BlockCtx *b = &m->blk[i];
             if (b->hit && b->type->update)
@@ -326,7 +378,7 @@ static void row_at(Run *r, double t, double *x, double *row)
     m->gen++;
     for (int k = 0; k < m->n_sched; k++) {
         BlockCtx *b = &m->blk[m->sched[k]];
-        if (r->cone[m->sched[k]]) {
+        if (r->cone[m->sched[k]] && !m->evonly[m->sched[k]]) {
             blk_eval_outputs(m, b);
             if (m->need_rates && b->type->rate)
                 b->type->rate(b);
@@ -536,6 +588,13 @@ int sim_run(Model *m, const SimOpts *o)
     r.tol_rel = 0.2 * m->sim.reltol;     /* a fifth of the integration's own */
     r.tol_abs = 1e-12;
     r.cone = scope_cone(m);
+    free(m->evonly);
+    m->evonly = event_only(m);
+    if (!r.cone || !m->evonly) {
+        diag_err(m->diag, m->file, 0, 0, "out of memory starting the run");
+        free(r.cone);
+        return -1;
+    }
     int show = o && o->progress && isatty(2);
     r.last_progress = wall_s();
     if (SUNContext_Create(NULL, &r.ctx) != 0) {

@@ -387,7 +387,11 @@ int trace_fmt_double(char *buf, size_t n, double v)
     if (isinf(v))
         return snprintf(buf, n, v > 0 ? "inf" : "-inf");
     char tmp[40];
-    int len = v == 0 ? snprintf(tmp, sizeof tmp, signbit(v) ? "-0" : "0") : fmt_exact(tmp, v);
+    int len;
+    if (v == 0)                    /* common in traces: no printf for it */
+        len = signbit(v) ? (memcpy(tmp, "-0", 3), 2) : (memcpy(tmp, "0", 2), 1);
+    else
+        len = fmt_exact(tmp, v);
     /* elsewhere: the shortest of %.15g .. %.17g that round-trips (17 always does) */
     for (int prec = 15; len < 0 && prec <= 17; prec++) {
         int l = snprintf(tmp, sizeof tmp, "%.*g", prec, v);
