@@ -78,6 +78,11 @@ typedef struct BlockType {
     const char          *name;      /* unique type name: "Gain"                   */
     const char          *family;    /* "signal", "rotational", ...                */
     const char          *help;      /* one line                                   */
+    /* Signs, directions and units that could surprise (which way a source
+     * drives, what a sensor measures, a ratio's sense, rad/s against Hz):
+     * one per line, lines separated by '\n', printed by `flange blocks NAME`
+     * and listed in docs/diagram-format.md.  NULL: nothing to say. */
+    const char          *conventions;
     const PortSpec      *in;   int n_in;     /* default signal inputs             */
     const PortSpec      *out;  int n_out;    /* default signal outputs            */
     const PhysPortSpec  *phys; int n_phys;   /* physical ports                    */

@@ -89,6 +89,8 @@ static const BlockType bt_clarke = {
     .name = "Clarke", .family = "control",
     .help = "three-phase abc to [alpha beta], amplitude-invariant: alpha = 2/3 (a - b/2 - c/2), "
             "beta = (b - c)/sqrt(3)",
+    .conventions = "amplitude-invariant: a balanced set of amplitude X gives an [alpha beta] vector of "
+                   "length X",
     .in = abc_port, .n_in = 1, .out = ab_port, .n_out = 1, .flags = BT_FEEDTHROUGH,
     .output = clarke_output, .rate = clarke_rate,
 };
@@ -96,6 +98,7 @@ static const BlockType bt_clarke = {
 static const BlockType bt_inv_clarke = {
     .name = "InverseClarke", .family = "control",
     .help = "[alpha beta] to three-phase abc: a = alpha, b = -alpha/2 + sqrt(3)/2 beta, c = -a - b",
+    .conventions = "amplitude-invariant, the inverse of Clarke; no zero-sequence part (a + b + c = 0)",
     .in = ab_port, .n_in = 1, .out = abc_port, .n_out = 1, .flags = BT_FEEDTHROUGH,
     .output = inv_clarke_output, .rate = inv_clarke_rate,
 };
@@ -104,6 +107,8 @@ static const BlockType bt_park = {
     .name = "Park", .family = "control",
     .help = "[alpha beta] to [d q] in the frame at angle theta (rad): d = alpha cos + beta sin, "
             "q = -alpha sin + beta cos",
+    .conventions = "theta (rad) is the angle of the d axis from the alpha axis; the q axis leads d by 90 "
+                   "degrees",
     .in = ab_theta_in, .n_in = 2, .out = dq_port, .n_out = 1, .flags = BT_FEEDTHROUGH,
     .output = park_output, .rate = park_rate,
 };
@@ -111,6 +116,8 @@ static const BlockType bt_park = {
 static const BlockType bt_inv_park = {
     .name = "InversePark", .family = "control",
     .help = "[d q] at angle theta (rad) to [alpha beta]: alpha = d cos - q sin, beta = d sin + q cos",
+    .conventions = "theta (rad) is the angle of the d axis from the alpha axis; the q axis leads d by 90 "
+                   "degrees",
     .in = dq_theta_in, .n_in = 2, .out = ab_port, .n_out = 1, .flags = BT_FEEDTHROUGH,
     .output = inv_park_output, .rate = inv_park_rate,
 };
@@ -553,6 +560,9 @@ static const BlockType bt_pid = {
     .name = "PID", .family = "control",
     .help = "PID controller Kp + Ki/s + Kd s N/(s + N) on the error e, continuous or sampled, with "
             "output limits, anti-windup and an optional integrator reset",
+    .conventions = "parallel gains, not time constants: Ki = Kp/Ti (1/s), Kd = Kp Td (s)\n"
+                   "the input e is the error: form it yourself (a Sum with \"+-\": setpoint minus "
+                   "measurement)",
     .in = e_port, .n_in = 1, .out = y_port, .n_out = 1,
     .params = pid_par, .n_params = PID_NP, .flags = BT_FEEDTHROUGH, PID_CALLBACKS(pid),
 };
@@ -561,6 +571,9 @@ static const BlockType bt_pi = {
     .name = "PI", .family = "control",
     .help = "PI controller Kp + Ki/s on the error e, continuous or sampled (forward Euler), with "
             "output limits and conditional integration",
+    .conventions = "parallel gains, not time constants: Ki = Kp/Ti (1/s)\n"
+                   "the input e is the error: form it yourself (a Sum with \"+-\": setpoint minus "
+                   "measurement)",
     .in = e_port, .n_in = 1, .out = y_port, .n_out = 1,
     .params = pi_par, .n_params = PI_NP, .flags = BT_FEEDTHROUGH, PID_CALLBACKS(pi),
 };
@@ -695,6 +708,7 @@ static const BlockType bt_pwm = {
     .name = "SymmetricalPWM", .family = "control",
     .help = "symmetrical (triangle-carrier) PWM, m sampled at each valley: gate = 1 while m >= "
             "carrier; switching instants announced, not searched for",
+    .conventions = "the carrier runs between -1 and 1: m = 1 keeps the gate at 1, m = -1 at 0; fc in Hz",
     .in = pwm_in, .n_in = 1, .out = pwm_out, .n_out = 1,
     .params = pwm_par, .n_params = PWM_NP,
     .ports = pwm_ports, .setup = pwm_setup, .output = pwm_output, .update = pwm_update,
@@ -1016,6 +1030,7 @@ static void dtf_update(BlockCtx *c)
 static const BlockType bt_dtf = {
     .name = "DiscreteTransferFunction", .family = "control",
     .help = "sampled transfer function num(z)/den(z), applied per input element",
+    .conventions = "coefficients in descending powers of z: [1 -0.5] is z - 0.5 (not powers of 1/z)",
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
     .params = dtf_par, .n_params = DTF_NP, .flags = BT_FEEDTHROUGH,
     .ports = dtf_ports, .widths = widths_like_input, .setup = dtf_setup,
@@ -1096,6 +1111,7 @@ static int der_rate(BlockCtx *c)
 static const BlockType bt_derivative = {
     .name = "Derivative", .family = "control",
     .help = "filtered derivative N s/(s + N) of each element (starts at 0)",
+    .conventions = "N (rad/s) is the filter's corner: the output is close to du/dt well below N",
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
     .params = der_par, .n_params = DER_NP, .flags = BT_FEEDTHROUGH,
     .ports = der_ports, .setup = der_setup, .output = der_output, .derivs = der_derivs,

@@ -64,6 +64,7 @@ static int resistor_stamp(BlockCtx *c, NetBuild *nb)
 static const BlockType resistor = {
     .name = "Resistor", .family = "electrical",
     .help = "ideal resistor: current p->n = (vp - vn)/R",
+    .conventions = "current positive from p through the resistor to n: i = (vp - vn)/R",
     .phys = pn_ports, .n_phys = COUNT(pn_ports),
     .params = resistor_params, .n_params = COUNT(resistor_params),
     .flags = BT_PHYSICAL,
@@ -91,6 +92,7 @@ static int inductor_stamp(BlockCtx *c, NetBuild *nb)
 static const BlockType inductor = {
     .name = "Inductor", .family = "electrical",
     .help = "ideal inductor: L di/dt = vp - vn, i from p to n",
+    .conventions = "current i positive from p through the inductor to n; i0 (A) is its value at the start",
     .phys = pn_ports, .n_phys = COUNT(pn_ports),
     .params = inductor_params, .n_params = COUNT(inductor_params),
     .flags = BT_PHYSICAL,
@@ -118,6 +120,7 @@ static int capacitor_stamp(BlockCtx *c, NetBuild *nb)
 static const BlockType capacitor = {
     .name = "Capacitor", .family = "electrical",
     .help = "ideal capacitor: current p->n = C d(vp - vn)/dt",
+    .conventions = "v0 (V) is vp - vn at the start; current positive from p through the capacitor to n",
     .phys = pn_ports, .n_phys = COUNT(pn_ports),
     .params = capacitor_params, .n_params = COUNT(capacitor_params),
     .flags = BT_PHYSICAL,
@@ -141,6 +144,7 @@ static int dcv_stamp(BlockCtx *c, NetBuild *nb)
 static const BlockType dc_voltage_source = {
     .name = "DCVoltageSource", .family = "electrical",
     .help = "ideal constant voltage source: vp - vn = V",
+    .conventions = "V (V) = vp - vn: p is the + terminal",
     .phys = pn_ports, .n_phys = COUNT(pn_ports),
     .params = dcv_params, .n_params = COUNT(dcv_params),
     .flags = BT_PHYSICAL,
@@ -158,6 +162,7 @@ static int cvs_stamp(BlockCtx *c, NetBuild *nb)
 static const BlockType voltage_source = {
     .name = "VoltageSource", .family = "electrical",
     .help = "ideal controlled voltage source: vp - vn = input v",
+    .conventions = "the input v (V) = vp - vn: p is the + terminal",
     .in = v_in, .n_in = COUNT(v_in),
     .phys = pn_ports, .n_phys = COUNT(pn_ports),
     .flags = BT_PHYSICAL,
@@ -181,6 +186,10 @@ static const BlockType current_source = {
     .name = "CurrentSource", .family = "electrical",
     .help = "ideal controlled current source: input i flows from p through the source to n "
             "(into the circuit at n), as in SPICE",
+    .conventions = "a positive input i (A) enters the source at p and leaves it at n: it drives current "
+                   "out of n\n"
+                   "the same as SPICE, Modelica and Simscape; PLECS names no terminals: its arrow points "
+                   "from p to n",
     .in = i_in, .n_in = COUNT(i_in),
     .phys = pn_ports, .n_phys = COUNT(pn_ports),
     .flags = BT_PHYSICAL,
@@ -217,6 +226,7 @@ static void probe0_output(BlockCtx *c) { blk_out(c, 0)[0] = blk_probe(c, 0); }
 static const BlockType voltmeter = {
     .name = "Voltmeter", .family = "electrical",
     .help = "ideal voltmeter (no current): output v = vp - vn",
+    .conventions = "output v (V) = vp - vn; it draws no current",
     .out = v_out, .n_out = COUNT(v_out),
     .phys = pn_ports, .n_phys = COUNT(pn_ports),
     .flags = BT_PHYSICAL,
@@ -235,6 +245,7 @@ static int ammeter_stamp(BlockCtx *c, NetBuild *nb)
 static const BlockType ammeter = {
     .name = "Ammeter", .family = "electrical",
     .help = "ideal ammeter (no voltage drop): output i = current from p through the meter to n",
+    .conventions = "output i (A): current entering the meter at p and leaving it at n; no voltage drop",
     .out = i_out, .n_out = COUNT(i_out),
     .phys = pn_ports, .n_phys = COUNT(pn_ports),
     .flags = BT_PHYSICAL,
@@ -280,6 +291,8 @@ static int switch_event(BlockCtx *c)
 static const BlockType ideal_switch = {
     .name = "IdealSwitch", .family = "electrical",
     .help = "ideal switch: closed (no voltage drop) while the gate g is nonzero, open otherwise",
+    .conventions = "closed while the gate g is nonzero, of either sign, open at g = 0; closed, it "
+                   "conducts both ways",
     .in = gate_in, .n_in = COUNT(gate_in),
     .phys = pn_ports, .n_phys = COUNT(pn_ports),
     .flags = BT_PHYSICAL,
@@ -397,6 +410,7 @@ static const BlockType diode = {
     .name = "Diode", .family = "electrical",
     .help = "diode, ideal by default: conducts p->n (anode p) once vp - vn exceeds Vf, "
             "blocks when its current would reverse",
+    .conventions = "anode p, cathode n: it conducts from p to n once vp - vn exceeds Vf (V)",
     .phys = pn_ports, .n_phys = COUNT(pn_ports),
     .params = diode_params, .n_params = COUNT(diode_params),
     .flags = BT_PHYSICAL,

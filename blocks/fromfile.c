@@ -364,6 +364,8 @@ static const BlockType bt_fromfile = {
     .name = "SignalFromFile", .family = "sources",
     .help = "time series from a CSV file (time, then one column per element): linear or "
             "zero-order hold, a choice outside its time points",
+    .conventions = "the first column is time in s on the simulation's clock (absolute, not since the start)\n"
+                   "each further column is one output element, in order",
     .out = ff_out, .n_out = 1, .params = ff_par, .n_params = FF_NP,
     .ports = ff_ports, .widths = ff_widths, .setup = ff_setup, .init = ff_init,
     .output = ff_output, .event = ff_event, .next_event = ff_next, .rate = ff_rate,

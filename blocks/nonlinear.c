@@ -235,6 +235,7 @@ static const BlockType bt_fcn = {
     .name = "Fcn", .family = "nonlinear",
     .help = "y = an expression of the input vector u (u(1), u(2), ...) and model variables, "
             "compiled once",
+    .conventions = "elements are counted from 1: u(1) is the first",
     .in = port1, .n_in = 1, .out = y1_port, .n_out = 1,
     .params = fcn_par, .n_params = FCN_NP, .flags = BT_FEEDTHROUGH,
     .setup = fcn_setup, .output = fcn_output,
@@ -530,6 +531,7 @@ static int l2_event(BlockCtx *c)
 static const BlockType bt_lookup2 = {
     .name = "Lookup2D", .family = "nonlinear",
     .help = "2-D table: bilinear interpolation at (input 1 over x, input 2 over y), element-wise",
+    .conventions = "input 1 is looked up along x (the table's rows), input 2 along y (its columns)",
     .in = ports2, .n_in = 2, .out = port1, .n_out = 1,
     .params = l2_par, .n_params = L2_NP, .flags = BT_FEEDTHROUGH,
     .ports = l2_ports, .widths = l2_widths, .setup = l2_setup, .output = l2_output, .zc = l2_zc,
@@ -888,6 +890,7 @@ static const BlockType bt_ratelimiter = {
     .name = "RateLimiter", .family = "nonlinear",
     .help = "output follows the input with its rate limited to [falling, rising]; continuous "
             "(limits located as events) or sampled",
+    .conventions = "falling is negative: -2 lets the output fall by at most 2 per second",
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
     .params = rl_par, .n_params = RL_NP, .flags = BT_FEEDTHROUGH,
     .ports = rl_ports, .setup = rl_setup, .init = rl_init, .output = rl_output,

@@ -270,6 +270,9 @@ static const BlockType igbt = {
     .help = "IGBT, ideal by default: while the gate g is nonzero it conducts from collector c to "
             "emitter e once v_ce exceeds Vf, and turns off when its current would reverse or the "
             "gate goes to zero",
+    .conventions = "collector c, emitter e: it conducts from c to e only, when gated and vc - ve exceeds "
+                   "Vf (V)\n"
+                   "gated while g is nonzero, of either sign",
     .in = g_in, .n_in = 1, .phys = ce_ports, .n_phys = 2,
     .params = igbt_params, .n_params = COUNT(igbt_params),
     .flags = BT_PHYSICAL,
@@ -280,6 +283,9 @@ static const BlockType igbt_diode = {
     .name = "IGBTDiode", .family = "power",
     .help = "IGBT with antiparallel diode (anode e, cathode c); ideal by default: gated on it "
             "conducts both ways, gated off only its diode conducts (from e to c)",
+    .conventions = "the IGBT conducts from c to e; its diode (anode e, cathode c) from e to c, whatever "
+                   "the gate\n"
+                   "gated while g is nonzero, of either sign",
     .in = g_in, .n_in = 1, .phys = ce_ports, .n_phys = 2,
     .params = igbtd_params, .n_params = COUNT(igbtd_params),
     .flags = BT_PHYSICAL,
@@ -426,6 +432,11 @@ static const BlockType bridge = {
     .help = "two-level three-phase IGBT bridge (six IGBTs with antiparallel diodes) between DC p, n and "
             "AC a, b, c; gate g: 3 signals (leg x: upper IGBT on while nonzero, else the lower) or 6 "
             "(a+, a-, b+, b-, c+, c-), optional dead time td",
+    .conventions = "leg x (a, b, c): the upper IGBT conducts from p to x, the lower from x to n; their "
+                   "diodes back\n"
+                   "3 gates: leg x's upper IGBT on while its gate is nonzero, else the lower one\n"
+                   "6 gates, in the order a+, a-, b+, b-, c+, c-: each IGBT on while its gate is nonzero\n"
+                   "td (s) delays each turn-on after its command; a turn-off is immediate",
     .in = bridge_in, .n_in = 1, .phys = bridge_phys, .n_phys = COUNT(bridge_phys),
     .params = bridge_params, .n_params = COUNT(bridge_params),
     .flags = BT_PHYSICAL,

@@ -397,7 +397,9 @@ static const PortSpec t_in[] = { { "T", 1 } };
 static const PortSpec w_in[] = { { "w", 1 } };
 
 #define REF_PARAM { "reference", PK_BOOL, "1", PS_SCALAR, NAN, NAN, "", \
-                    "second flange (A) connected to the reference frame", NULL }
+                    "flange A tied to the reference frame inside the block (connect B only)", NULL }
+/* the line every block with "reference" adds to its conventions */
+#define REF_CONV "reference (true by default) ties flange A to the reference frame: connect B only"
 
 static const ParamSpec inertia_params[] = {
     { "J", PK_EXPR, NULL, PS_SCALAR, 0, NAN, "kg*m^2", "moment of inertia", NULL },
@@ -408,6 +410,8 @@ static const ParamSpec inertia_params[] = {
 static const BlockType inertia = {
     .name = "Inertia", .family = "rotational",
     .help = "rotating body: J dw/dt = sum of the torques into its two rigidly joined flanges",
+    .conventions = "flanges A and B are one rigid body: the same angle (rad) and speed (rad/s) at both\n"
+                   "w0 and theta0 are absolute: relative to the reference frame",
     .phys = ab, .n_phys = 2, .params = inertia_params, .n_params = COUNT(inertia_params),
     .flags = BT_PHYSICAL | BT_MAY_FLOAT,
     .ports = mech_body_ports, .stamp = mech_body_stamp,
@@ -418,6 +422,8 @@ static const ParamSpec ref_params[] = { REF_PARAM };
 static const BlockType torque_source = {
     .name = "TorqueSource", .family = "rotational",
     .help = "controlled torque from flange A to flange B (input T)",
+    .conventions = "a positive input T (N*m) acts from A to B: it drives flange B forward and A backward\n"
+                   REF_CONV,
     .in = t_in, .n_in = 1, .phys = ab, .n_phys = 2,
     .params = ref_params, .n_params = COUNT(ref_params),
     .flags = BT_PHYSICAL, .ports = mech_ref_ports, .stamp = mech_through_stamp,
@@ -431,6 +437,8 @@ static const ParamSpec ctorque_params[] = {
 static const BlockType constant_torque = {
     .name = "ConstantTorque", .family = "rotational",
     .help = "constant torque tau from flange A to flange B",
+    .conventions = "a positive tau (N*m) acts from A to B: it drives flange B forward and A backward\n"
+                   REF_CONV,
     .phys = ab, .n_phys = 2, .params = ctorque_params, .n_params = COUNT(ctorque_params),
     .flags = BT_PHYSICAL, .ports = mech_ref_ports, .stamp = mech_const_through_stamp,
 };
@@ -438,6 +446,9 @@ static const BlockType constant_torque = {
 static const BlockType speed_source = {
     .name = "RotationalSpeedSource", .family = "rotational",
     .help = "controlled speed of flange B relative to flange A (input w)",
+    .conventions = "the input w (rad/s) is the speed of flange B relative to flange A: positive turns B "
+                   "forward\n"
+                   REF_CONV,
     .in = w_in, .n_in = 1, .phys = ab, .n_phys = 2,
     .params = ref_params, .n_params = COUNT(ref_params),
     .flags = BT_PHYSICAL, .ports = mech_ref_ports, .stamp = mech_speed_stamp,
@@ -452,6 +463,9 @@ static const ParamSpec spring_params[] = {
 static const BlockType torsion_spring = {
     .name = "TorsionSpring", .family = "rotational",
     .help = "ideal torsion spring: torque from A to B = -c (deformation)",
+    .conventions = "deformation = angle of B relative to A minus theta0 (rad); dtheta0 is its value at "
+                   "the start\n"
+                   "torque from A to B = -c deformation: with B twisted ahead of A, it holds B back",
     .phys = ab, .n_phys = 2, .params = spring_params, .n_params = COUNT(spring_params),
     .flags = BT_PHYSICAL, .ports = mech_spring_ports, .stamp = mech_spring_stamp,
 };
@@ -464,6 +478,7 @@ static const ParamSpec damper_params[] = {
 static const BlockType rotational_damper = {
     .name = "RotationalDamper", .family = "rotational",
     .help = "ideal viscous damper: torque from A to B = -D (speed of B relative to A)",
+    .conventions = "torque from A to B = -D (w_B - w_A): it opposes the speed of B relative to A",
     .phys = ab, .n_phys = 2, .params = damper_params, .n_params = COUNT(damper_params),
     .flags = BT_PHYSICAL, .stamp = mech_damper_stamp,
 };
@@ -475,6 +490,9 @@ static const ParamSpec gear_params[] = {
 static const BlockType gear = {
     .name = "Gear", .family = "rotational",
     .help = "ideal gear: w_B = g w_A, torque at B = torque at A / g",
+    .conventions = "g is PLECS's ratio: flange B turns g times as fast as flange A (w_B = g w_A)\n"
+                   "Modelica's IdealGear ratio is its inverse: ratio = 1/g (flange_a = A, flange_b = B)\n"
+                   "torque at B = torque at A / g (lossless); a negative g turns B against A",
     .phys = ab, .n_phys = 2, .params = gear_params, .n_params = COUNT(gear_params),
     .flags = BT_PHYSICAL, .ports = gear_ports, .stamp = gear_stamp,
 };
@@ -488,6 +506,9 @@ static const BlockType rotational_backlash = {
     .name = "RotationalBacklash", .family = "rotational",
     .help = "free play of total width b; flanges lock at +-b/2 (inelastic) until the torque would pull; "
             "output state -1/0/+1",
+    .conventions = "displacement = angle of B relative to A (rad), free within [-b/2, b/2]: b is the "
+                   "total play\n"
+                   "output state: +1 in contact at +b/2, -1 at -b/2, 0 free",
     .out = state_out, .n_out = 1, .phys = ab, .n_phys = 2,
     .params = backlash_params, .n_params = COUNT(backlash_params),
     .flags = BT_PHYSICAL | BT_PROBE_STATIC,
@@ -505,6 +526,8 @@ static const ParamSpec hardstop_params[] = {
 static const BlockType rotational_hard_stop = {
     .name = "RotationalHardStop", .family = "rotational",
     .help = "displacement of B relative to A limited to [theta_min, theta_max]; output state -1/0/+1",
+    .conventions = "displacement = angle of B relative to A (rad), held within [theta_min, theta_max]\n"
+                   "output state: +1 at theta_max, -1 at theta_min, 0 between",
     .out = state_out, .n_out = 1, .phys = ab, .n_phys = 2,
     .params = hardstop_params, .n_params = COUNT(hardstop_params),
     .flags = BT_PHYSICAL | BT_PROBE_STATIC,
@@ -523,6 +546,10 @@ static const BlockType rotational_friction = {
     .name = "RotationalFriction", .family = "rotational",
     .help = "stick/slip friction between A and B: stuck up to tau_brk, sliding -(tau_C sign w + c_v w); "
             "output state -1/0/+1",
+    .conventions = "w = speed of B relative to A; sliding, the torque from A to B is -(tau_C sign w + "
+                   "c_v w)\n"
+                   "tau_brk and tau_C are magnitudes (N*m, >= 0): the friction always opposes the slip\n"
+                   "output state: +1 sliding with w > 0, -1 with w < 0, 0 stuck",
     .out = state_out, .n_out = 1, .phys = ab, .n_phys = 2,
     .params = friction_params, .n_params = COUNT(friction_params),
     .flags = BT_PHYSICAL | BT_PROBE_STATIC,

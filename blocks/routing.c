@@ -132,6 +132,7 @@ static int sel_rate(BlockCtx *c)
 static const BlockType bt_selector = {
     .name = "Selector", .family = "routing",
     .help = "picks and reorders elements of its input vector",
+    .conventions = "indices count from 1: [3 1] is the third element, then the first",
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
     .params = sel_par, .n_params = SEL_NP, .flags = BT_FEEDTHROUGH,
     .ports = sel_ports, .widths = sel_widths, .setup = sel_setup, .output = sel_output,

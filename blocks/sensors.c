@@ -62,7 +62,9 @@ static const PhysPortSpec rot_ab[] = { { "A", DOM_ROT }, { "B", DOM_ROT } };
 static const PhysPortSpec trans_ab[] = { { "A", DOM_TRANS }, { "B", DOM_TRANS } };
 
 #define REF_PARAM { "reference", PK_BOOL, "1", PS_SCALAR, NAN, NAN, "", \
-                    "second flange (A) connected to the reference frame", NULL }
+                    "flange A tied to the reference frame inside the block (connect B only)", NULL }
+/* the line every block with "reference" adds to its conventions */
+#define REF_CONV "reference (true by default) ties flange A to the reference frame: connect B only"
 
 static const ParamSpec ref_params[] = { REF_PARAM };
 static const ParamSpec angle_params[] = {
@@ -84,6 +86,8 @@ static const PortSpec f_out[] = { { "F", 1 } };
 static const BlockType rot_speed = {
     .name = "RotationalSpeedSensor", .family = "sensors",
     .help = "speed of flange B relative to flange A (rad/s)",
+    .conventions = "output w (rad/s): speed of flange B relative to flange A, positive when B turns forward\n"
+                   REF_CONV,
     .out = w_out, .n_out = 1, .phys = rot_ab, .n_phys = 2,
     .params = ref_params, .n_params = COUNT(ref_params), .flags = BT_PHYSICAL,
     .ports = ref_ports, .output = probe_output, .stamp = speed_stamp,
@@ -92,6 +96,9 @@ static const BlockType rot_speed = {
 static const BlockType angle = {
     .name = "AngleSensor", .family = "sensors",
     .help = "angle of flange B relative to flange A (rad), theta0 at the start",
+    .conventions = "output theta (rad): angle of flange B relative to flange A, positive forward\n"
+                   "it starts at its own theta0, whatever the theta0 of the bodies it measures\n"
+                   REF_CONV,
     .out = theta_out, .n_out = 1, .phys = rot_ab, .n_phys = 2,
     .params = angle_params, .n_params = COUNT(angle_params), .flags = BT_PHYSICAL | BT_PROBE_STATIC,
     .ports = ref_ports, .setup = angle_setup, .init = angle_init, .output = angle_output,
@@ -101,6 +108,10 @@ static const BlockType angle = {
 static const BlockType torque = {
     .name = "TorqueSensor", .family = "sensors",
     .help = "torque flowing from flange A to flange B (N*m); ideally rigid",
+    .conventions = "output T (N*m): torque flowing from A to B, positive when the side at A drives B "
+                   "forward\n"
+                   "ideally rigid: A and B turn together\n"
+                   REF_CONV,
     .out = t_out, .n_out = 1, .phys = rot_ab, .n_phys = 2,
     .params = ref_params, .n_params = COUNT(ref_params), .flags = BT_PHYSICAL,
     .ports = ref_ports, .output = probe_output, .stamp = flow_stamp,
@@ -109,6 +120,8 @@ static const BlockType torque = {
 static const BlockType trans_speed = {
     .name = "TranslationalSpeedSensor", .family = "sensors",
     .help = "speed of flange B relative to flange A (m/s)",
+    .conventions = "output v (m/s): speed of flange B relative to flange A, positive when B moves forward\n"
+                   REF_CONV,
     .out = v_out, .n_out = 1, .phys = trans_ab, .n_phys = 2,
     .params = ref_params, .n_params = COUNT(ref_params), .flags = BT_PHYSICAL,
     .ports = ref_ports, .output = probe_output, .stamp = speed_stamp,
@@ -117,6 +130,9 @@ static const BlockType trans_speed = {
 static const BlockType position = {
     .name = "PositionSensor", .family = "sensors",
     .help = "position of flange B relative to flange A (m), x0 at the start",
+    .conventions = "output x (m): position of flange B relative to flange A, positive forward\n"
+                   "it starts at its own x0, whatever the x0 of the bodies it measures\n"
+                   REF_CONV,
     .out = x_out, .n_out = 1, .phys = trans_ab, .n_phys = 2,
     .params = position_params, .n_params = COUNT(position_params), .flags = BT_PHYSICAL | BT_PROBE_STATIC,
     .ports = ref_ports, .setup = angle_setup, .init = angle_init, .output = angle_output,
@@ -126,6 +142,9 @@ static const BlockType position = {
 static const BlockType force = {
     .name = "ForceSensor", .family = "sensors",
     .help = "force flowing from flange A to flange B (N); ideally rigid",
+    .conventions = "output F (N): force flowing from A to B, positive when the side at A pushes B forward\n"
+                   "ideally rigid: A and B move together\n"
+                   REF_CONV,
     .out = f_out, .n_out = 1, .phys = trans_ab, .n_phys = 2,
     .params = ref_params, .n_params = COUNT(ref_params), .flags = BT_PHYSICAL,
     .ports = ref_ports, .output = probe_output, .stamp = flow_stamp,

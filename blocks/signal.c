@@ -127,6 +127,8 @@ static int gain_rate(BlockCtx *c)
 
 static const BlockType bt_gain = {
     .name = "Gain", .family = "signal", .help = "y = K .* u (element-wise gain)",
+    .conventions = "element-wise: K times each element, never a matrix product (StateSpace with D = K is "
+                   "one)",
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
     .params = gain_par, .n_params = GAIN_NP, .flags = BT_FEEDTHROUGH,
     .widths = gain_widths, .setup = gain_setup, .output = gain_output, .rate = gain_rate,
@@ -265,6 +267,7 @@ static int sum_rate(BlockCtx *c)
 static const BlockType bt_sum = {
     .name = "Sum", .family = "signal",
     .help = "element-wise sum with signs (\"+-\"); one input: sum of its elements",
+    .conventions = "signs apply to the inputs in order: \"+-\" is input 1 minus input 2",
     .in = ports2, .n_in = 2, .out = port1, .n_out = 1,
     .params = sum_par, .n_params = SUM_NP, .flags = BT_FEEDTHROUGH,
     .ports = sum_ports, .widths = ops_widths, .setup = ops_setup,
@@ -346,6 +349,7 @@ static int prod_rate(BlockCtx *c)
 static const BlockType bt_product = {
     .name = "Product", .family = "signal",
     .help = "element-wise product and quotient (\"**/\"); one input: product of its elements",
+    .conventions = "ops apply to the inputs in order: \"*/\" is input 1 divided by input 2",
     .in = ports2, .n_in = 2, .out = port1, .n_out = 1,
     .params = prod_par, .n_params = PROD_NP, .flags = BT_FEEDTHROUGH,
     .ports = prod_ports, .widths = ops_widths, .setup = ops_setup,
@@ -799,6 +803,7 @@ static const BlockType bt_mathfn = {
     .name = "MathFunction", .family = "signal",
     .help = "element-wise function: sin cos tan asin acos atan sinh cosh tanh exp log log10 "
             "sqrt square reciprocal abs sign",
+    .conventions = "angles in rad; log is the natural logarithm (log10: base 10)",
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
     .params = mf_par, .n_params = MF_NP, .flags = BT_FEEDTHROUGH,
     .setup = mf_setup, .init = mf_init, .output = mf_output, .zc = mf_zc, .event = mf_event,
@@ -877,6 +882,7 @@ static const BlockType bt_relop = {
     .name = "RelationalOperator", .family = "signal",
     .help = "compares input 1 with input 2 (< <= == ~= >= >): 1 or 0, switching located "
             "as events",
+    .conventions = "input 1 is the left operand: 1 where (input 1) operator (input 2) holds, else 0",
     .in = ports2, .n_in = 2, .out = port1, .n_out = 1,
     .params = rel_par, .n_params = REL_NP,
     .widths = rel_widths, .setup = rel_setup, .output = rel_output, .zc = rel_zc,
@@ -953,6 +959,8 @@ static int sw_event(BlockCtx *c)
 static const BlockType bt_sw = {
     .name = "Switch", .family = "signal",
     .help = "passes input 1 where the criterion on input 2 holds, else input 3",
+    .conventions = "the control input is the middle one, 2: input 1 passes where its criterion holds, "
+                   "else input 3",
     .in = ports3, .n_in = 3, .out = port1, .n_out = 1,
     .params = sw_par, .n_params = SW_NP, .flags = BT_FEEDTHROUGH,
     .widths = sw_widths, .setup = sw_setup, .output = sw_output, .zc = sw_zc,
@@ -1221,6 +1229,7 @@ static int tf_rate(BlockCtx *c)
 static const BlockType bt_tf = {
     .name = "TransferFunction", .family = "signal",
     .help = "continuous transfer function num(s)/den(s), applied per input element",
+    .conventions = "coefficients in descending powers of s: [1 2 1] is s^2 + 2 s + 1",
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
     .params = tf_par, .n_params = TF_NP,
     .ports = tf_ports, .widths = widths_like_input, .setup = tf_setup, .init = tf_init,

@@ -75,6 +75,7 @@ static int zero_rate(BlockCtx *c)
 
 static const BlockType constant = {
     .name = "Constant", .family = "sources", .help = "constant signal (scalar or vector)",
+    .conventions = "no unit of its own: value is in the unit of the input it drives (N*m for TorqueSource.T)",
     .out = out1, .n_out = 1, .params = const_par, .n_params = CONST_NP,
     .ports = const_ports, .widths = const_widths, .output = const_output, .rate = zero_rate,
 };
@@ -145,6 +146,7 @@ static double step_next(BlockCtx *c)
  * its input (a speed source on an inertia) must not meet an impulse. */
 static const BlockType step = {
     .name = "Step", .family = "sources", .help = "step from 'before' to 'after' at 'time'",
+    .conventions = "the output is 'after' from t = time on, that instant included, and 'before' until then",
     .out = out1, .n_out = 1, .params = step_par, .n_params = STEP_NP,
     .ports = step_ports, .widths = step_widths, .setup = step_setup,
     .output = step_output, .event = step_event, .next_event = step_next,
@@ -219,6 +221,7 @@ static int ramp_rate(BlockCtx *c)
 
 static const BlockType ramp = {
     .name = "Ramp", .family = "sources", .help = "ramp of 'slope' starting at 'start' from 'x0'",
+    .conventions = "slope is in output units per second: x0 + slope (t - start) from t = start on, x0 before",
     .out = out1, .n_out = 1, .params = ramp_par, .n_params = RAMP_NP,
     .ports = ramp_ports, .widths = ramp_widths, .setup = step_setup,
     .output = ramp_output, .event = ramp_event, .next_event = ramp_next, .rate = ramp_rate,
@@ -293,6 +296,8 @@ static int sine_rate(BlockCtx *c)
 static const BlockType sine = {
     .name = "Sine", .family = "sources",
     .help = "sine wave amplitude*sin(frequency*t + phase) + bias, frequency in rad/s",
+    .conventions = "frequency is angular, in rad/s as in PLECS: for 50 Hz write 2*pi*50\n"
+                   "a sine of t, the simulation time: phase (rad) is its angle at t = 0; pi/2 gives a cosine",
     .out = out1, .n_out = 1, .params = sine_par, .n_params = SINE_NP,
     .ports = sine_ports, .widths = sine_widths, .output = sine_output, .rate = sine_rate,
 };
@@ -311,6 +316,7 @@ static int clock_rate(BlockCtx *c)
 
 static const BlockType clock_blk = {
     .name = "Clock", .family = "sources", .help = "simulation time t",
+    .conventions = "output t in s: the simulation time itself, which starts at the model's start, not at 0",
     .out = clock_out, .n_out = 1, .output = clock_output, .rate = clock_rate,
 };
 
@@ -425,6 +431,9 @@ static double pulse_next(BlockCtx *c)
 static const BlockType pulse = {
     .name = "PulseGenerator", .family = "sources",
     .help = "rectangular pulses: 'high' for duty*period from delay + k*period, else 'low'",
+    .conventions = "period and delay in s (not a frequency); duty is a fraction of the period, not a "
+                   "percentage\n"
+                   "each period begins high: from delay + k period for duty period, then low",
     .out = out1s, .n_out = 1, .params = pulse_par, .n_params = PULSE_NP,
     .ports = pulse_ports, .setup = wave_setup, .output = pulse_output, .event = pulse_event,
     .next_event = pulse_next,
@@ -515,6 +524,8 @@ static int tri_rate(BlockCtx *c)
 static const BlockType triangle = {
     .name = "TriangleGenerator", .family = "sources",
     .help = "triangle wave between min and max, rising for duty/frequency from each minimum",
+    .conventions = "frequency in Hz, periods per second (Sine's is in rad/s)\n"
+                   "minima at delay + k/frequency (s); duty is the rising fraction of each period",
     .out = out1s, .n_out = 1, .params = tri_par, .n_params = TRI_NP,
     .ports = tri_ports, .setup = wave_setup, .output = tri_output, .event = tri_event,
     .next_event = tri_next, .rate = tri_rate,
@@ -523,6 +534,9 @@ static const BlockType triangle = {
 static const BlockType sawtooth = {
     .name = "Sawtooth", .family = "sources",
     .help = "ramp from min to max over each period 1/frequency, then back to min at once",
+    .conventions = "frequency in Hz, periods per second (Sine's is in rad/s)\n"
+                   "min at delay + k/frequency (s), rising to max, where it jumps back at the end of "
+                   "each period",
     .out = out1s, .n_out = 1, .params = saw_par, .n_params = TRI_DUTY,
     .ports = saw_ports, .setup = wave_setup, .output = saw_output, .event = saw_event,
     .next_event = saw_next,

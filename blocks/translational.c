@@ -71,7 +71,9 @@ static const PortSpec f_in[] = { { "F", 1 } };
 static const PortSpec v_in[] = { { "v", 1 } };
 
 #define REF_PARAM { "reference", PK_BOOL, "1", PS_SCALAR, NAN, NAN, "", \
-                    "second flange (A) connected to the reference frame", NULL }
+                    "flange A tied to the reference frame inside the block (connect B only)", NULL }
+/* the line every block with "reference" adds to its conventions */
+#define REF_CONV "reference (true by default) ties flange A to the reference frame: connect B only"
 
 static const ParamSpec mass_params[] = {
     { "m", PK_EXPR, NULL, PS_SCALAR, 0, NAN, "kg", "mass", NULL },
@@ -82,6 +84,8 @@ static const ParamSpec mass_params[] = {
 static const BlockType mass = {
     .name = "Mass", .family = "translational",
     .help = "sliding body: m dv/dt = sum of the forces into its two rigidly joined flanges",
+    .conventions = "flanges A and B are one rigid body: the same position (m) and speed (m/s) at both\n"
+                   "v0 and x0 are absolute: relative to the reference frame",
     .phys = ab, .n_phys = 2, .params = mass_params, .n_params = COUNT(mass_params),
     .flags = BT_PHYSICAL | BT_MAY_FLOAT,
     .ports = mech_body_ports, .stamp = mech_body_stamp,
@@ -92,6 +96,8 @@ static const ParamSpec ref_params[] = { REF_PARAM };
 static const BlockType force_source = {
     .name = "ForceSource", .family = "translational",
     .help = "controlled force from flange A to flange B (input F)",
+    .conventions = "a positive input F (N) acts from A to B: it pushes flange B forward and A backward\n"
+                   REF_CONV,
     .in = f_in, .n_in = 1, .phys = ab, .n_phys = 2,
     .params = ref_params, .n_params = COUNT(ref_params),
     .flags = BT_PHYSICAL, .ports = mech_ref_ports, .stamp = mech_through_stamp,
@@ -105,6 +111,8 @@ static const ParamSpec cforce_params[] = {
 static const BlockType constant_force = {
     .name = "ConstantForce", .family = "translational",
     .help = "constant force F from flange A to flange B",
+    .conventions = "a positive F (N) acts from A to B: it pushes flange B forward and A backward\n"
+                   REF_CONV,
     .phys = ab, .n_phys = 2, .params = cforce_params, .n_params = COUNT(cforce_params),
     .flags = BT_PHYSICAL, .ports = mech_ref_ports, .stamp = mech_const_through_stamp,
 };
@@ -112,6 +120,9 @@ static const BlockType constant_force = {
 static const BlockType speed_source = {
     .name = "TranslationalSpeedSource", .family = "translational",
     .help = "controlled speed of flange B relative to flange A (input v)",
+    .conventions = "the input v (m/s) is the speed of flange B relative to flange A: positive moves B "
+                   "forward\n"
+                   REF_CONV,
     .in = v_in, .n_in = 1, .phys = ab, .n_phys = 2,
     .params = ref_params, .n_params = COUNT(ref_params),
     .flags = BT_PHYSICAL, .ports = mech_ref_ports, .stamp = mech_speed_stamp,
@@ -126,6 +137,8 @@ static const ParamSpec spring_params[] = {
 static const BlockType spring = {
     .name = "TranslationalSpring", .family = "translational",
     .help = "ideal spring: force from A to B = -c (deformation)",
+    .conventions = "deformation = position of B relative to A minus x0 (m); dx0 is its value at the start\n"
+                   "force from A to B = -c deformation: with B stretched ahead of A, it holds B back",
     .phys = ab, .n_phys = 2, .params = spring_params, .n_params = COUNT(spring_params),
     .flags = BT_PHYSICAL, .ports = mech_spring_ports, .stamp = mech_spring_stamp,
 };
@@ -138,6 +151,7 @@ static const ParamSpec damper_params[] = {
 static const BlockType damper = {
     .name = "TranslationalDamper", .family = "translational",
     .help = "ideal viscous damper: force from A to B = -D (speed of B relative to A)",
+    .conventions = "force from A to B = -D (v_B - v_A): it opposes the speed of B relative to A",
     .phys = ab, .n_phys = 2, .params = damper_params, .n_params = COUNT(damper_params),
     .flags = BT_PHYSICAL, .stamp = mech_damper_stamp,
 };
@@ -152,6 +166,9 @@ static const BlockType friction = {
     .name = "TranslationalFriction", .family = "translational",
     .help = "stick/slip friction between A and B: stuck up to F_brk, sliding -(F_C sign v + c_v v); "
             "output state -1/0/+1",
+    .conventions = "v = speed of B relative to A; sliding, the force from A to B is -(F_C sign v + c_v v)\n"
+                   "F_brk and F_C are magnitudes (N, >= 0): the friction always opposes the slip\n"
+                   "output state: +1 sliding with v > 0, -1 with v < 0, 0 stuck",
     .out = state_out, .n_out = 1, .phys = ab, .n_phys = 2,
     .params = friction_params, .n_params = COUNT(friction_params),
     .flags = BT_PHYSICAL | BT_PROBE_STATIC,
@@ -169,6 +186,9 @@ static const BlockType backlash = {
     .name = "TranslationalBacklash", .family = "translational",
     .help = "free play of total width b; flanges lock at +-b/2 (inelastic) until the force would pull; "
             "output state -1/0/+1",
+    .conventions = "displacement = position of B relative to A (m), free within [-b/2, b/2]: b is the "
+                   "total play\n"
+                   "output state: +1 in contact at +b/2, -1 at -b/2, 0 free",
     .out = state_out, .n_out = 1, .phys = ab, .n_phys = 2,
     .params = backlash_params, .n_params = COUNT(backlash_params),
     .flags = BT_PHYSICAL | BT_PROBE_STATIC,
@@ -186,6 +206,8 @@ static const ParamSpec hardstop_params[] = {
 static const BlockType hard_stop = {
     .name = "TranslationalHardStop", .family = "translational",
     .help = "displacement of B relative to A limited to [x_min, x_max]; output state -1/0/+1",
+    .conventions = "displacement = position of B relative to A (m), held within [x_min, x_max]\n"
+                   "output state: +1 at x_max, -1 at x_min, 0 between",
     .out = state_out, .n_out = 1, .phys = ab, .n_phys = 2,
     .params = hardstop_params, .n_params = COUNT(hardstop_params),
     .flags = BT_PHYSICAL | BT_PROBE_STATIC,
@@ -207,6 +229,9 @@ static const ParamSpec rack_params[] = {
 static const BlockType rack_and_pinion = {
     .name = "RackAndPinion", .family = "translational",
     .help = "ideal rack and pinion: v = R w, tau = R F (ports rot, trans)",
+    .conventions = "v = R w: the pinion (rot) turning forward moves the rack (trans) forward when R > 0\n"
+                   "R is the pinion radius in m; a negative R reverses the motion\n"
+                   "lossless: the torque at rot is R times the force at trans (tau = R F)",
     .phys = rack_port, .n_phys = 2, .params = rack_params, .n_params = COUNT(rack_params),
     .flags = BT_PHYSICAL, .ports = rack_ports, .stamp = rack_stamp,
 };

@@ -373,6 +373,14 @@ static int cmd_blocks(int argc, char **argv)
         for (int k = 0; k < t->n_phys; k++)
             printf("  %-10s %s\n", t->phys[k].name, dom_name(t->phys[k].dom));
     }
+    if (t->conventions) {
+        printf("\nconventions:\n");
+        for (const char *l = t->conventions; *l;) {
+            size_t len = strcspn(l, "\n");
+            printf("  %.*s\n", (int)len, l);
+            l += len + (l[len] == '\n');
+        }
+    }
     if (t->n_params) {
         printf("\nparameters:\n");
         printf("  %-12s %-8s %-14s %-12s %-16s %s\n", "name", "kind", "default", "unit", "range", "meaning");

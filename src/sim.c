@@ -198,7 +198,7 @@ static int event_loop(Model *m)
     }
     if (rc == 0 && pass == MAX_PASSES) {
         char names[2048];
-        diag_err(m->diag, m->file, 0, 0, "chattering at t = %.9g s: %s keep switching at this instant",
+        diag_err(m->diag, m->file, 0, 0, "chattering at t = %.9g s: %s kept switching at this instant",
                  m->t, changed_names(m, flag, names, sizeof names));
         diag_hint(m->diag, "the switching conditions of these blocks contradict each other");
         rc = -1;

@@ -128,7 +128,7 @@ case "$row" in "2,0,,models/mechanical_domain_2.json:14:5: error: block 'Vehicle
 [ "$(sed -n 2p "$T/fail/sweep.csv" | cut -d, -f4)" = ok ] && [ "$(sed -n 4p "$T/fail/sweep.csv" | cut -d, -f4)" = ok ] && ok || bad "the other cases ran"
 expect 1 "chattering in a case" -- $F sweep models/examples/err_chattering.json --vary "Level.value=[2 0.5]" -o "$T/chat" --no-png
 has "chattering in a case" "1 ok, 1 failed"
-grep -q "^2,0.5,models/examples/err_chattering.json: error: chattering at t = 0.5 s: 'Compare' keep switching at this instant; hint: " "$T/chat/sweep.csv" && ok || bad "chattering row: $(sed -n 3p "$T/chat/sweep.csv")"
+grep -q "^2,0.5,models/examples/err_chattering.json: error: chattering at t = 0.5 s: 'Compare' kept switching at this instant; hint: " "$T/chat/sweep.csv" && ok || bad "chattering row: $(sed -n 3p "$T/chat/sweep.csv")"
 expect 1 "a measure without a value" -- $F sweep $M2 --vary "Backlash.b=[0 0.006]" --measure "Scope:Force [N]:cross 1e9" -o "$T/nomeas" --no-png
 has "a measure without a value" "measure 'Scope:Force [N]:cross 1e9': trace 'Force [N]' does not cross that level in the window"
 

@@ -1,9 +1,13 @@
 /* test_blocks: the same checks on every block type of the library — unique
  * names, help texts, parameter tables whose defaults evaluate inside their
  * own ranges, choices that contain their default, ports with unique names,
- * physical blocks that stamp.  A new block gets them without a test.
+ * physical blocks that stamp, and conventions (signs, directions, units):
+ * every physical block and every source states them, one per line, and
+ * docs/diagram-format.md lists the same lines.  A new block gets them
+ * without a test.  Run from the repository root.
  * SPDX-License-Identifier: MIT */
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "expr.h"
@@ -91,13 +95,115 @@ static void check_type(const BlockType *t)
         CHECK((t->flags & BT_PHYSICAL) != 0);
 }
 
+/*---- conventions ----*/
+
+#define CONV_LINE_MAX 100    /* one line of `flange blocks NAME`, indented */
+#define DOC "docs/diagram-format.md"
+
+static char *read_text(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return NULL;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *s = n >= 0 ? malloc((size_t)n + 1) : NULL;
+    size_t got = s ? fread(s, 1, (size_t)n, f) : 0;
+    fclose(f);
+    if (s)
+        s[got] = 0;
+    return s;
+}
+
+/* Line k (from 0) of a '\n'-separated text into buf; 0 past the end. */
+static int line_of(const char *text, int k, char *buf, size_t n)
+{
+    for (; k > 0; k--) {
+        text = strchr(text, '\n');
+        if (!text)
+            return 0;
+        text++;
+    }
+    size_t len = strcspn(text, "\n");
+    snprintf(buf, n, "%.*s", (int)(len < n ? len : n - 1), text);
+    return 1;
+}
+
+/* The docs list a type's conventions as "**`NAME`**" followed by one
+ * "- LINE" per line, in order (a '*' may be written "\*" there). */
+static void check_doc(const BlockType *t, const char *doc)
+{
+    char head[160];
+    snprintf(head, sizeof head, "\n**`%s`**\n", t->name);
+    const char *at = strstr(doc, head);
+    if (!at) {
+        fprintf(stderr, "%s: " DOC " has no \"**`%s`**\" with its conventions\n", t->name, t->name);
+        CHECK(0);
+        return;
+    }
+    at += strlen(head);
+    char want[512], got[512];
+    for (int k = 0; line_of(t->conventions, k, want, sizeof want); k++) {
+        char raw[520];
+        line_of(at, k, raw, sizeof raw);
+        size_t j = 0;
+        for (const char *r = raw; *r && j + 1 < sizeof got; r++)
+            if (!(r[0] == '\\' && r[1] == '*'))
+                got[j++] = *r;
+        got[j] = 0;
+        int same = strncmp(got, "- ", 2) == 0 && strcmp(got + 2, want) == 0;
+        if (!same)
+            fprintf(stderr, "%s: " DOC " has \"%s\" where its conventions say \"- %s\"\n", t->name, raw, want);
+        CHECK(same);
+        if (!same)
+            return;
+    }
+    int n = 0;
+    while (line_of(t->conventions, n, want, sizeof want))
+        n++;
+    line_of(at, n, got, sizeof got);
+    if (strncmp(got, "- ", 2) == 0)
+        fprintf(stderr, "%s: " DOC " lists \"%s\", which its conventions do not say\n", t->name, got);
+    CHECK(strncmp(got, "- ", 2) != 0);
+}
+
+static void check_conventions(const BlockType *t, const char *doc)
+{
+    int must = (t->flags & BT_PHYSICAL) || strcmp(t->family, "sources") == 0;
+    if (must && !(t->conventions && *t->conventions))
+        fprintf(stderr, "%s: a physical block or a source states its conventions (BlockType.conventions)\n",
+                t->name);
+    CHECK(!must || (t->conventions && *t->conventions));
+    if (!t->conventions)
+        return;
+    char line[512];
+    for (int k = 0; line_of(t->conventions, k, line, sizeof line); k++) {
+        size_t n = strlen(line);
+        int ok = n > 0 && n <= CONV_LINE_MAX && line[0] != ' ' && line[n - 1] != ' ';
+        if (!ok)
+            fprintf(stderr, "%s: conventions line %d \"%s\": not empty, no edge spaces, at most %d characters\n",
+                    t->name, k + 1, line, CONV_LINE_MAX);
+        CHECK(ok);
+    }
+    /* a block whose "reference" ties flange A to the frame says so */
+    for (int k = 0; k < t->n_params; k++)
+        if (strcmp(t->params[k].name, "reference") == 0)
+            CHECK_HAS(t->conventions, "reference (true by default) ties flange A to the reference frame");
+    if (doc)
+        check_doc(t, doc);
+}
+
 int main(void)
 {
     const BlockType *all[REG_MAX];
     int n = reg_list(all, REG_MAX);
     CHECK(n > 40 && n <= REG_MAX);
+    char *doc = read_text(DOC);
+    CHECK(doc != NULL);
     for (int k = 0; k < n && k < REG_MAX; k++) {
         check_type(all[k]);
+        check_conventions(all[k], doc);
         CHECK(reg_find(all[k]->name) == all[k]);
         for (int j = 0; j < k; j++)
             if (strcmp(all[k]->name, all[j]->name) == 0) {
@@ -108,5 +214,6 @@ int main(void)
     CHECK(reg_find("NoSuchBlock") == NULL);
     CHECK_STR(reg_suggest("Inerta"), "Inertia");
     CHECK_STR(reg_suggest("TorsionSprng"), "TorsionSpring");
+    free(doc);
     return MT_DONE();
 }
