@@ -117,7 +117,7 @@ static int compare_scope(const ScopeRec *l, const ScopeRec *t, Finding *f)
                 double d = fabs(y - ref);
                 if (!(d == d && range == range && fabs(range) < INFINITY))
                     d = INFINITY;
-                if (d / range > f->dev || (d == INFINITY && f->dev < INFINITY) || f->scope[0] == 0) {
+                if (d / range > f->dev || f->scope[0] == 0) {
                     f->dev = d / range;
                     f->abs_dev = d;
                     f->range = range;
@@ -172,16 +172,16 @@ static Model *run_at(const char *path, const char *const *sets, double reltol, d
     return m;
 }
 
-static void report(const char *what, const Finding *f)
+static void report(FILE *out, const char *what, const Finding *f)
 {
     if (f->events_differ && f->n_loose < 0)
-        fprintf(stderr, "%s: scope '%s': the two runs recorded different scopes or columns\n", what, f->scope);
+        fprintf(out, "%s: scope '%s': the two runs recorded different scopes or columns\n", what, f->scope);
     else if (f->events_differ)
-        fprintf(stderr, "%s: scope '%s': %d events in the run at the file's settings, %d at reltol %g; "
+        fprintf(out, "%s: scope '%s': %d events in the run at the file's settings, %d at reltol %g; "
                 "the event lists first differ at t = %.9g\n",
                 what, f->scope, f->n_loose, f->n_tight, TIGHT_REL, f->t_event);
     else
-        fprintf(stderr, "%s: scope '%s', trace '%s': %.3g from the tight run at t = %.9g, %.3g of its range %.6g "
+        fprintf(out, "%s: scope '%s', trace '%s': %.3g from the tight run at t = %.9g, %.3g of its range %.6g "
                 "(allowed %g)\n", what, f->scope, f->trace, f->abs_dev, f->t, f->dev, f->range, TOL);
 }
 
@@ -200,7 +200,7 @@ static void check_model(const char *path, const char *label, const char *const *
         int ok = compare_runs(lo, ti, &f) == 0 && f.dev <= TOL;
         if (!ok) {
             fprintf(stderr, "FAIL ");
-            report(what, &f);
+            report(stderr, what, &f);
         }
         CHECK(ok);
         printf("  %-58s worst %.2e of range (%s: %s, t = %.4g); tight run %.2f s\n", what, f.dev, f.scope,
@@ -258,6 +258,17 @@ static void make_rec(ScopeRec *r, const double *ts, size_t n, double (*y)(double
     }
 }
 
+/* What report() says, malloc'ed. */
+static char *report_text(const char *what, const Finding *f)
+{
+    char *msg = NULL;
+    size_t len = 0;
+    FILE *mf = open_memstream(&msg, &len);
+    report(mf, what, f);
+    fclose(mf);
+    return msg;
+}
+
 static void free_rec(ScopeRec *r) { free(r->t), free(r->y); }   /* its names are static */
 
 static double step_at_1(double t, int side) { return (t < 1 || (t == 1 && side < 0) ? 0 : 10) + t; }
@@ -267,6 +278,7 @@ static double ramp_bump(double t, int side) { return t + (fabs(t - 0.5) < 1e-9 ?
 
 static void checker_selftest(void)
 {
+    char *msg;
     /* the same jump at 1 and at 1 + 1e-6: kept apart, the deviation is the
      * slope times the shift at most, never the jump */
     double ta[] = { 0, 0.5, 1, 1, 1.5, 2 };
@@ -289,6 +301,10 @@ static void checker_selftest(void)
     CHECK(f.events_differ && f.n_loose == 0 && f.n_tight == 1);
     CHECK_NEAR(f.t_event, 1 + 1e-6, 1e-12);
     CHECK_STR(f.scope, "S");
+    msg = report_text("m.json", &f);
+    CHECK_HAS(msg, "m.json: scope 'S': 0 events in the run at the file's settings, 1 at reltol 1e-10; "
+                   "the event lists first differ at t = 1.000001");
+    free(msg);
 
     /* a deviation of 5e-3 of the range 2 at t = 0.5 is found and placed */
     ScopeRec d, e;
@@ -300,6 +316,9 @@ static void checker_selftest(void)
     CHECK_NEAR(f.t, 0.5, 0);
     CHECK_NEAR(f.range, 2, 1e-15);
     CHECK_STR(f.trace, "y");
+    msg = report_text("m.json", &f);
+    CHECK_HAS(msg, "m.json: scope 'S', trace 'y': 0.005 from the tight run at t = 0.5, 0.0025 of its range 2");
+    free(msg);
     free_rec(&b), free_rec(&c), free_rec(&d), free_rec(&e);
 }
 
