@@ -185,6 +185,9 @@ static const BlockType pmsm = {
     .help = "permanent magnet synchronous machine (rotor-frame dq model, amplitude-invariant, isolated "
             "star point): terminals a, b, c, rotor inertia J on flange shaft; outputs phase currents i, "
             "electrical angle theta_e, mechanical speed w and angle theta, torque Te",
+    .conventions = "phase currents i = [ia ib ic] (A) are positive into the machine at a, b, c\n"
+                   "Te (N*m) > 0 drives the shaft forward against the frame; w, theta are the shaft's, absolute\n"
+                   "theta_e = p theta (rad), the d axis on phase a at theta = 0; dq amplitude-invariant",
     .out = pmsm_out, .n_out = COUNT(pmsm_out), .phys = pmsm_phys, .n_phys = COUNT(pmsm_phys),
     .params = pmsm_params, .n_params = COUNT(pmsm_params),
     .flags = BT_PHYSICAL,
