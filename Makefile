@@ -16,7 +16,7 @@ DEB_PKGS = gcc make pkg-config libjansson-dev libsundials-dev liblapacke-dev lib
 ENGINE_O = $(B)/src/diag.o $(B)/src/names.o $(B)/src/expr.o $(B)/src/expr_fn.o $(B)/src/expr_prog.o $(B)/src/dgm_read.o \
            $(B)/src/dgm_edit.o $(B)/src/compile.o $(B)/src/sched.o $(B)/src/blkctx.o \
            $(B)/src/netla.o $(B)/src/netla_util.o $(B)/src/net.o $(B)/src/net_topo.o \
-           $(B)/src/sim.o $(B)/src/integ.o $(B)/src/stiff.o $(B)/src/trace.o $(B)/src/holds.o \
+           $(B)/src/sim.o $(B)/src/record.o $(B)/src/integ.o $(B)/src/stiff.o $(B)/src/trace.o $(B)/src/holds.o \
            $(B)/src/measure.o $(B)/src/meas_fit.o $(B)/src/output.o $(B)/src/report.o $(B)/src/fileset.o \
            $(B)/src/sweep.o $(B)/src/sweep_case.o \
            $(B)/src/sweep_meas.o $(B)/src/sweep_out.o $(B)/src/sweep_mpi.o

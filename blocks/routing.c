@@ -178,9 +178,6 @@ typedef struct TdHist {
     double  t0;             /* start of the run (first point) */
     int     started;
     double  t_event;        /* the last event instant seen */
-    int     ev_brk;         /* it is a breakpoint of the history: an event of
-                               another block (a corner or jump of the input may be
-                               there), not this block's own passing-on */
     double  done;           /* the jumps up to this time have been passed on */
 } TdHist;
 
@@ -279,7 +276,7 @@ static void td_record(BlockCtx *c, TdHist *h, double t, const double *u, int at_
     if (at_event && last >= h->head && td_near(h->t[last], t)) {
         int pair = last > h->head && h->t[last - 1] == h->t[last];
         h->t[last] = t;
-        h->brk[last] = h->ev_brk || pair;
+        h->brk[last] = 1;      /* a breakpoint: see td_at */
         if (pair || !memcmp(h->u + last * w, u, w * sizeof *u)) {
             memcpy(h->u + last * w, u, w * sizeof *u);
             return;
@@ -298,7 +295,7 @@ static void td_record(BlockCtx *c, TdHist *h, double t, const double *u, int at_
         memmove(h->brk + k + 1, h->brk + k, (size_t)(h->n - k));
         memmove(h->u + (k + 1) * w, h->u + k * w, (size_t)(h->n - k) * w * sizeof *h->u);
         h->t[k] = t;
-        h->brk[k] = at_event && h->ev_brk;
+        h->brk[k] = (unsigned char)at_event;
         memcpy(h->u + k * w, u, w * sizeof *u);
         h->n++;
         goto prune;
@@ -359,7 +356,9 @@ static double td_at(const TdHist *h, double tq, int i)
     if (h->t[lo] == tq && lo > h->head && h->t[lo - 1] == tq && tq > h->done)
         return h->u[(size_t)(lo - 1) * h->w + i];    /* before the jump */
     /* the polynomial through up to three points on each side, none beyond
-     * an event instant (where the input may jump or have a corner), and each
+     * an event instant (where the input may jump or have a corner: also at
+     * this block's own passing-on, which reaches its input through any loop
+     * around it), and each
      * at least half the bracket's width from the previous one: after an
      * event the integrator restarts with tiny steps, and points that close
      * would make the polynomial wild */
@@ -448,17 +447,15 @@ static int td_event(BlockCtx *c)
     }
     while (h->n > h->head && h->t[h->n - 1] > t && !td_near(h->t[h->n - 1], t))
         h->n--;
-    int changed = 0, k = 0, own = 0;
+    int changed = 0, k = 0;
     for (; k < h->nd && reached(t, h->disc[k] + delay); k++) {
         if (h->disc[k] > h->done) {
             h->done = h->disc[k];
             changed = 1;
         }
-        own = 1;
     }
     if (h->t_event != t) {
         h->t_event = t;
-        h->ev_brk = !own;
         if (blk_at_start(c))
             td_add_disc(h, t);    /* from x0 to the input, delay seconds on */
     }

@@ -28,6 +28,7 @@
 typedef struct Cfg {
     uint64_t key;
     Spectrum sp;
+    double   hgood;     /* the step the error controller last chose here (0: none yet) */
 } Cfg;
 
 typedef struct CfgCache {
@@ -115,7 +116,8 @@ static const char *state_owner(const Model *m, int k)
     return "?";
 }
 
-static const Spectrum *spectrum(Run *r)
+/* The configuration now, its spectrum analysed when first met. */
+static Cfg *config(Run *r)
 {
     Model *m = r->m;
     if (!r->cfg && !(r->cfg = calloc(1, sizeof *r->cfg)))
@@ -123,13 +125,13 @@ static const Spectrum *spectrum(Run *r)
     uint64_t key = cfg_key(m) | 1;   /* 0 marks an empty slot */
     Cfg *c = cfg_find(r->cfg, key);
     if (c)
-        return &c->sp;
+        return c;
     if (!(c = cfg_add(r->cfg, key)))
         return NULL;
     sim_state_rate(m, m->t, m->x, r->f0);
     stiff_analyse(m->nx, jv, r, r->hmax, &c->sp);
     sim_state_rate(m, m->t, m->x, r->f0);   /* the outputs as they were */
-    return &c->sp;
+    return c;
 }
 
 /*---- the two integrators ----*/
@@ -186,9 +188,10 @@ int integ_start(Run *r)
         if (!r->jx || !r->jf)
             return diag_err(m->diag, m->file, 0, 0, "out of memory setting up the integrator"), -1;
     }
-    const Spectrum *sp = spectrum(r);
-    if (!sp)
+    Cfg *cfg = r->cfg_now = config(r);
+    if (!cfg)
         return diag_err(m->diag, m->file, 0, 0, "out of memory setting up the integrator"), -1;
+    const Spectrum *sp = &cfg->sp;
     r->hstab = sp->hstab;
     r->bdf = r->solver == SOLVER_BDF || (r->solver == SOLVER_AUTO && sp->stiff);
     if (r->solver == SOLVER_DOPRI && sp->stiff && !r->warned_stiff) {
@@ -199,10 +202,12 @@ int integ_start(Run *r)
                   "integrates such stretches with BDF",
                   m->t, sp->lim_state >= 0 ? state_owner(m, sp->lim_state) : "?", -1 / sp->lim_re, sp->hstab);
     }
-    /* a restart in the same method starts with the step it had reached:
-     * its own first-step estimate is cautious, and at a switching event (a
-     * PWM edge) the dynamics are what they were; the error test corrects it
-     * where they are not */
+    /* a restart in the same method starts with the larger of the step it
+     * had reached and the one its error controller last chose in this
+     * configuration: its own first-step estimate is cautious, and the last
+     * step was cut short by the event (between the edges of a PWM, one step
+     * per interval, not two); the error test corrects it where the
+     * dynamics changed */
     double hlast = 0;
     int ok, same = r->mem && (r->mem == r->cv) == r->bdf;
     if (same)
@@ -214,14 +219,45 @@ int integ_start(Run *r)
         ok = r->erk ? ERKStepReInit(r->erk, sim_rhs, m->t, r->y) == 0 : erk_create(r) == 0;
         r->mem = r->erk;
     }
-    if (ok && same && hlast > 0) {
-        double h = fmin(hlast, fmin(r->hmax, r->bdf ? INFINITY : r->hstab));
+    double h = same ? fmax(hlast, cfg->hgood) : 0;
+    if (ok && h > 0) {
+        h = fmin(h, fmin(r->hmax, r->bdf ? INFINITY : r->hstab));
         ok = (r->bdf ? CVodeSetInitStep(r->mem, h) : ERKStepSetInitStep(r->mem, h)) == 0;
     }
+    r->nfail = 0;
+    if (ok)
+        (r->bdf ? CVodeGetNumErrTestFails(r->mem, &r->nfail) : ERKStepGetNumErrTestFails(r->mem, &r->nfail));
     if (!ok)
         diag_err(m->diag, m->file, 0, 0, "cannot %s the %s integrator at t = %.9g s",
                  r->mem ? "restart" : "set up", r->bdf ? "BDF" : "Dormand-Prince", m->t);
     return ok ? 0 : -1;
+}
+
+/* How much longer the next Dormand-Prince step may be than the last, from
+ * the last step's error estimate (err ~ h^5, at 0.9 of the tolerance, at
+ * most tenfold): ARKODE's own proposal is not exposed. */
+static double erk_growth(Run *r)
+{
+    if (ERKStepGetEstLocalErrors(r->mem, r->yi) != 0 || ERKStepGetErrWeights(r->mem, r->ywt) != 0)
+        return 1;
+    N_VProd(r->yi, r->ywt, r->yi);
+    double dsm = N_VWrmsNorm(r->yi, r->yone);
+    return dsm > 1e-5 ? fmin(10, fmax(1, 0.9 * pow(dsm, -0.2))) : 10;
+}
+
+void integ_stepped(Run *r, int chosen)
+{
+    Cfg *c = r->cfg_now;
+    double h = 0;
+    long nf = 0;
+    if (!c || (r->bdf ? CVodeGetLastStep(r->mem, &h) : ERKStepGetLastStep(r->mem, &h)) != 0)
+        return;
+    (r->bdf ? CVodeGetNumErrTestFails(r->mem, &nf) : ERKStepGetNumErrTestFails(r->mem, &nf));
+    if (chosen)
+        c->hgood = r->bdf ? h : h * erk_growth(r);
+    else if (nf > r->nfail)      /* cut back on the way to an event: too large here */
+        c->hgood = fmin(c->hgood, h);
+    r->nfail = nf;
 }
 
 void integ_free(Run *r)

@@ -144,42 +144,6 @@ int sim_roots(double t, N_Vector y, double *g, void *user)
     return m->failed ? -1 : 0;
 }
 
-/*---- recording ----*/
-
-/* The current values of every scope's inputs, scope after scope. */
-static void gather(Model *m, double *row)
-{
-    for (int s = 0, c = 0; s < m->n_scope; s++) {
-        BlockCtx *b = &m->blk[m->scope_blk[s]];
-        for (int k = 0; k < b->n_in; k++) {
-            const double *u = blk_in(b, k);
-            for (int j = 0; j < b->in[k].width; j++)
-                row[c++] = u[j];
-        }
-    }
-}
-
-/* Append a gathered row at time t to every scope's trace. */
-static int append_row(Model *m, double t, const double *row)
-{
-    for (int s = 0, c = 0; s < m->n_scope; s++) {
-        if (trace_append(&m->scope[s], t, row + c) != 0) {
-            diag_err(m->diag, m->file, 0, 0, "out of memory recording scope '%s'", m->scope[s].path);
-            return -1;
-        }
-        c += m->scope[s].n_cols;
-    }
-    return 0;
-}
-
-/* One sample of every scope at the current time; row has room for all
- * their columns. */
-static int record(Model *m, double *row)
-{
-    gather(m, row);
-    return append_row(m, m->t, row);
-}
-
 /*---- events ----*/
 
 static const char *changed_names(Model *m, const unsigned char *flag, char *buf, size_t len)
@@ -329,208 +293,6 @@ static const char *flag_text(int bdf, int flag)
     return bdf ? CVodeGetReturnFlagName(flag) : ERKStepGetReturnFlagName(flag);
 }
 
-/* Between two accepted steps the integrator's dense output is sampled where
- * the straight line between recorded samples would stray from the solution
- * by more than the tolerance (relative to each trace's size so far).
- * Traces stay faithful — peaks, oscillations — at large steps, and smooth
- * stretches cost no samples. */
-enum { MAX_REFINE = 128, MAX_EXTREMA = 8 };   /* samples recorded inside one step, at most */
-
-/* The blocks a scope's inputs depend on: back along signals from the
- * scopes, and from a physical block to the drivers of its network's inputs.
- * Only they are evaluated for recorded samples between steps. */
-static unsigned char *scope_cone(Model *m)
-{
-    unsigned char *in = calloc((size_t)m->n_blk + 1, 1);
-    int *stack = malloc((size_t)(m->n_blk + 1) * sizeof *stack), sp = 0;
-    for (int s = 0; s < m->n_scope; s++) {
-        in[m->scope_blk[s]] = 1;
-        stack[sp++] = m->scope_blk[s];
-    }
-    while (sp) {
-        const BlockCtx *b = &m->blk[stack[--sp]];
-        for (int k = 0; k < b->n_in; k++) {
-            int src = b->in[k].src_blk;
-            if (src >= 0 && !in[src]) {
-                in[src] = 1;
-                stack[sp++] = src;
-            }
-        }
-        for (int u = 1; b->net && u < b->net->nu; u++) {
-            int src = net_input_block(b->net, u);
-            if (src >= 0 && !in[src]) {
-                in[src] = 1;
-                stack[sp++] = src;
-            }
-        }
-    }
-    free(stack);
-    return in;
-}
-
-/* Outputs of the blocks scopes depend on, for the state x at t, gathered. */
-static void row_at(Run *r, double t, double *x, double *row)
-{
-    Model *m = r->m;
-    double *xs = m->x;
-    m->x = x;
-    m->t = t;
-    m->gen++;
-    for (int k = 0; k < m->n_sched; k++) {
-        BlockCtx *b = &m->blk[m->sched[k]];
-        if (r->cone[m->sched[k]] && !m->evonly[m->sched[k]]) {
-            blk_eval_outputs(m, b);
-            if (m->need_rates && b->type->rate)
-                b->type->rate(b);
-        }
-    }
-    gather(m, row);
-    m->x = xs;
-}
-
-/* The state inside the step [t0, t0 + h], theta in (0, 1): the quartic
- * through x0, x1 with slopes f0, f1 at the ends and the integrator's own
- * dense output xm at the midpoint (one interpolation per step, the rest
- * arithmetic). */
-static void quartic(const Run *r, double h, double theta, double *x)
-{
-    for (int k = 0; k < r->n; k++) {
-        double a1 = h * r->f0[k];
-        double d1 = r->x1[k] - r->x0[k] - a1, d2 = h * r->f1[k] - a1, d3 = r->xm[k] - r->x0[k] - 0.5 * a1;
-        double e1 = d2 - 2 * d1, e2 = 4 * d1 - 16 * d3;
-        double a4 = 2 * e1 - e2, a3 = e1 - 2 * a4, a2 = d1 - a3 - a4;
-        x[k] = r->x0[k] + theta * (a1 + theta * (a2 + theta * (a3 + theta * a4)));
-    }
-}
-
-/* Between t0 and t1 (rows y0, y1): if the solution at the midpoint strays
- * from the straight line by rho tolerances, the deviation of a line over
- * 1/n of the step is about rho/n^2 — so record n-1 evenly spaced samples
- * with n^2 >= 2 rho. */
-/* The row at theta in (0, 1) of the step [t0, t1], into yj. */
-static void row_inside(Run *r, double t0, double t1, double theta, double *yj)
-{
-    if (theta == 0.5) {
-        memcpy(yj, r->rowbuf + 2 * (size_t)r->ncols, (size_t)r->ncols * sizeof *yj);
-        return;
-    }
-    quartic(r, t1 - t0, theta, r->xj);
-    row_at(r, t0 + (t1 - t0) * theta, r->xj, yj);
-}
-
-/* Interior extrema of the traces: the parabola through a trace's values at
- * the ends and the middle of the step puts one at theta; one evaluation
- * there and a second parabola through it and its two neighbours place it
- * (to the accuracy of the step's own interpolation).  Extrema matter where
- * a user reads them (a maximum, its time, the period between them), and a
- * flat top sticks out of its chord by less than the drawing tolerance. */
-static int extrema(Run *r, double t0, const double *y0, double t1, const double *y1, double *ex)
-{
-    int nc = r->ncols, nex = 0;
-    const double *ym = r->rowbuf + 2 * (size_t)nc;
-    double *yj = r->rowbuf + 3 * (size_t)nc;
-    for (int k = 0; k < nc && nex < MAX_EXTREMA; k++) {
-        double A = 2 * y1[k] + 2 * y0[k] - 4 * ym[k], B = 4 * ym[k] - 3 * y0[k] - y1[k];
-        if (!(A != 0) || !isfinite(A))
-            continue;
-        double th = -B / (2 * A), peak = y0[k] + th * (B + th * A);
-        double out = A < 0 ? peak - fmax(y0[k], y1[k]) : fmin(y0[k], y1[k]) - peak;
-        if (!(th > 0.02 && th < 0.98) || !(out > 1e-3 * (r->tol_rel * r->scale[k] + r->tol_abs)))
-            continue;
-        int dup = 0;
-        for (int j = 0; j < nex && !dup; j++)
-            dup = fabs(ex[j] - th) < 1e-2;
-        if (dup)
-            continue;
-        /* the second parabola: through (a, ya), (th, y), (b, yb) with a, b the
-         * neighbours of th among 0, 1/2, 1 */
-        row_inside(r, t0, t1, th, yj);
-        double a = th < 0.5 ? 0 : 0.5, b = a + 0.5, ya = a == 0 ? y0[k] : ym[k], yb = b == 1 ? y1[k] : ym[k];
-        double yt = yj[k], d1 = (yt - ya) / (th - a), d2 = (yb - yt) / (b - th), c2 = (d2 - d1) / (b - a);
-        double th2 = c2 != 0 ? 0.5 * (a + th) - d1 / (2 * c2) : th;
-        ex[nex++] = th2 > a && th2 < b ? th2 : th;
-    }
-    return nex;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
-/* Between t0 and t1 (rows y0, y1): if the solution at the midpoint strays
- * from the straight line by rho tolerances, the deviation of a line over
- * 1/n of the step is about rho/n^2 — so record n-1 evenly spaced samples
- * with n^2 >= 2 rho; and a sample at every interior extremum. */
-static int refine(Run *r, double t0, const double *y0, double t1, const double *y1)
-{
-    Model *m = r->m;
-    int nc = r->ncols;
-    double *ym = r->rowbuf + 2 * (size_t)nc, *yj = r->rowbuf + 3 * (size_t)nc, tm = 0.5 * (t0 + t1);
-    int f = r->bdf ? CVodeGetDky(r->mem, tm, 0, r->yi) : ERKStepGetDky(r->mem, tm, 0, r->yi);
-    if (f != 0)
-        return 0;
-    memcpy(r->xm, N_VGetArrayPointer(r->yi), (size_t)r->n * sizeof *r->xm);
-    row_at(r, tm, r->xm, ym);
-    double rho = 0;
-    for (int k = 0; k < nc; k++) {
-        double tol = r->tol_rel * r->scale[k] + r->tol_abs;
-        double e = fabs(ym[k] - 0.5 * (y0[k] + y1[k])) / tol;
-        if (e > rho)
-            rho = e;
-    }
-    double th[MAX_REFINE + MAX_EXTREMA];
-    int nth = 0;
-    if (rho > 1) {
-        int n = (int)ceil(sqrt(2 * rho));
-        n = n < 2 ? 2 : n > MAX_REFINE ? MAX_REFINE : n + (n & 1);   /* even: the midpoint is one */
-        for (int j = 1; j < n; j++)
-            th[nth++] = (double)j / n;
-    }
-    int nex = extrema(r, t0, y0, t1, y1, th + nth);
-    for (int j = nth; j < nth + nex; j++)      /* an extremum replaces an even sample near it */
-        for (int i = 0; i < nth; i++)
-            if (fabs(th[i] - th[j]) < 0.25 / (nth + 1) && th[i] != 0.5)
-                th[i] = th[j];
-    nth += nex;
-    qsort(th, (size_t)nth, sizeof *th, cmp_double);
-    for (int j = 0; j < nth; j++) {
-        if (j > 0 && th[j] == th[j - 1])
-            continue;
-        double tj = t0 + (t1 - t0) * th[j];
-        row_inside(r, t0, t1, th[j], yj);
-        m->t = tj;
-        if (append_row(m, tj, yj) != 0)
-            return -1;
-    }
-    return 0;
-}
-
-/* After a step to t_end, with the outputs already evaluated there: sample
- * the dense output in between, then update the traces' scales. */
-static int record_refined(Run *r, double t_end)
-{
-    Model *m = r->m;
-    if (!r->ncols || !(t_end > r->last_rec))
-        return 0;
-    double *y0 = r->rowbuf, *y1 = r->rowbuf + r->ncols;
-    for (int s = 0, c = 0; s < m->n_scope; s++) {   /* the last recorded row */
-        const ScopeRec *sr = &m->scope[s];
-        memcpy(y0 + c, sr->y + (sr->n - 1) * (size_t)sr->n_cols, (size_t)sr->n_cols * sizeof *y0);
-        c += sr->n_cols;
-    }
-    gather(m, y1);
-    for (int k = 0; k < r->ncols; k++) {
-        double a = fmax(fabs(y0[k]), fabs(y1[k]));
-        if (a > r->scale[k] && a == a && a < INFINITY)
-            r->scale[k] = a;
-    }
-    int rc = refine(r, r->last_rec, y0, t_end, y1);
-    m->t = t_end;
-    return rc;
-}
-
 /* A progress line on the terminal, for runs long enough to need one: the
  * first after half a second, then four a second; the last only if any. */
 static double wall_s(void)
@@ -587,12 +349,12 @@ int sim_run(Model *m, const SimOpts *o)
     r.scale = calloc((size_t)r.ncols + 1, sizeof *r.scale);
     r.tol_rel = 0.2 * m->sim.reltol;     /* a fifth of the integration's own */
     r.tol_abs = 1e-12;
-    r.cone = scope_cone(m);
     free(m->evonly);
     m->evonly = event_only(m);
-    if (!r.cone || !m->evonly) {
-        diag_err(m->diag, m->file, 0, 0, "out of memory starting the run");
-        free(r.cone);
+    if (!m->evonly || rec_start(&r) != 0) {
+        if (!m->evonly)
+            diag_err(m->diag, m->file, 0, 0, "out of memory starting the run");
+        rec_free(&r);
         return -1;
     }
     int show = o && o->progress && isatty(2);
@@ -604,6 +366,10 @@ int sim_run(Model *m, const SimOpts *o)
     }
     r.y = N_VNew_Serial(r.n, r.ctx);
     r.yi = N_VNew_Serial(r.n, r.ctx);
+    r.ywt = N_VNew_Serial(r.n, r.ctx);
+    r.yone = N_VNew_Serial(r.n, r.ctx);
+    if (r.yone)
+        N_VConst(1.0, r.yone);
     double *xbuf = calloc(6 * (size_t)r.n, sizeof *xbuf);
     r.x0 = xbuf;
     r.f0 = xbuf + r.n;
@@ -626,8 +392,7 @@ int sim_run(Model *m, const SimOpts *o)
     if (rc == 0)
         net_warn_start(m);
     if (rc == 0)
-        rc = record(m, r.rowbuf + 4 * (size_t)r.ncols);
-    r.last_rec = t0;
+        rc = rec_now(&r, 1);
     if (rc == 0)
         rc = integ_start(&r);
     if (rc == 0) {
@@ -653,16 +418,12 @@ int sim_run(Model *m, const SimOpts *o)
         memcpy(m->x, N_VGetArrayPointer(r.y), (size_t)m->nx * sizeof *m->x);
         memcpy(r.x1, m->x, (size_t)m->nx * sizeof *r.x1);
         sim_state_rate(m, tret, r.x1, r.f1);     /* also the outputs at tret */
-        rc = record_refined(&r, tret);
+        int root = r.bdf ? f == CV_ROOT_RETURN : f == ARK_ROOT_RETURN;
+        integ_stepped(&r, f == 0);
+        int at_next = near_time(tret, tnext) && tnext < r.stop;
+        rc = rec_step(&r, tret, root || at_next || !(tret < r.stop));
         memcpy(r.x0, r.x1, (size_t)r.n * sizeof *r.x0);
         memcpy(r.f0, r.f1, (size_t)r.n * sizeof *r.f0);
-        if (rc == 0) {
-            eval_outputs(m);   /* the samples in between left other values behind */
-            rc = record(m, r.rowbuf + 4 * (size_t)r.ncols);
-        }
-        r.last_rec = tret;
-        int root = r.bdf ? f == CV_ROOT_RETURN : f == ARK_ROOT_RETURN;
-        int at_next = near_time(tret, tnext) && tnext < r.stop;
         if (rc == 0 && (root || at_next)) {
             if (near_time(tret, r.t_last_event)) {
                 if (++r.same_instant > MAX_SAME_INSTANT) {
@@ -685,7 +446,7 @@ int sim_run(Model *m, const SimOpts *o)
                 m->t = tnext;    /* exactly the hit time */
             rc = process_instant(m);
             if (rc == 0)
-                rc = record(m, r.rowbuf + 4 * (size_t)r.ncols);
+                rc = rec_now(&r, 1);
             if (rc == 0)
                 rc = integ_start(&r);
             if (rc == 0) {     /* the state may have jumped: the next step starts here */
@@ -696,16 +457,20 @@ int sim_run(Model *m, const SimOpts *o)
         if (show)
             progress(&r, 0);
     }
+    if (rc == 0)
+        rc = rec_finish(&r);
     if (show)
         progress(&r, 1);
     integ_free(&r);
     N_VDestroy(r.y);
     N_VDestroy(r.yi);
+    N_VDestroy(r.ywt);
+    N_VDestroy(r.yone);
     free(xbuf);
     SUNContext_Free(&r.ctx);
     free(r.roots);
     free(r.rowbuf);
     free(r.scale);
-    free(r.cone);
+    rec_free(&r);
     return rc;
 }

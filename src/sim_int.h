@@ -25,6 +25,7 @@ typedef struct Run {
     SUNContext  ctx;
     N_Vector    y;
     N_Vector    yi;         /* interpolated states for the recording          */
+    N_Vector    ywt, yone;  /* error weights; ones (integ.c)                   */
     double     *x0, *f0;    /* state and its rate at the start of the step     */
     double     *x1, *f1;    /* ... at its end                                  */
     double     *xm, *xj;    /* at the midpoint (dense output), at a sample     */
@@ -37,6 +38,8 @@ typedef struct Run {
     double      rtol, atol, hmax;
     double      hstab;      /* Dormand-Prince's stable step in this configuration */
     struct CfgCache *cfg;   /* spectra per configuration of modes (integ.c)    */
+    struct Cfg *cfg_now;    /* the configuration integrated now                 */
+    long        nfail;      /* error-test failures since the (re)start           */
     double     *jx, *jf;    /* scratch of the Jacobian-vector products          */
     int         warned_stiff;
     int         n;          /* integrator length: max(nx, 1)                   */
@@ -47,11 +50,11 @@ typedef struct Run {
     int         same_instant;
     int         ncols;      /* all scopes' columns                              */
     double     *rowbuf;     /* 5 rows of ncols: before, after, midpoint, sample,
-                               and the one record() gathers into          */
+                               spare                                        */
     double     *scale;      /* per column: largest magnitude recorded so far     */
     double      tol_rel, tol_abs;   /* of the recorded polyline              */
     unsigned char *cone;    /* per block: a scope depends on it                 */
-    double      last_rec;
+    struct RecState *rec;   /* record.c                                          */
     double      last_progress;   /* wall time of the last progress line */
     int         progress_shown;
 } Run;
@@ -61,10 +64,23 @@ void sim_state_rate(Model *m, double t, double *x, double *f);   /* f = dx/dt at
 int  sim_rhs(double t, N_Vector y, N_Vector ydot, void *user);
 int  sim_roots(double t, N_Vector y, double *g, void *user);
 
+/* record.c: what the scopes keep.  rec_now offers the outputs at m->t
+ * (kept where force: the start, both sides of an event); rec_step, after a
+ * step to t1 with the outputs evaluated there, samples inside the step and
+ * offers its end; rec_finish keeps what is pending at the end. */
+int  rec_start(Run *r);
+int  rec_now(Run *r, int force);
+int  rec_step(Run *r, double t1, int force);
+int  rec_finish(Run *r);
+void rec_free(Run *r);
+
 /* integ.c: (re)start the integration at m->t from m->x with the method the
  * configuration of modes calls for (its spectrum: stable step, stiffness);
  * the first call creates what is needed. */
 int  integ_start(Run *r);
+/* After each accepted step: chosen when the error controller chose its
+ * length (not cut to reach an event or a stop time). */
+void integ_stepped(Run *r, int chosen);
 void integ_free(Run *r);
 
 #endif

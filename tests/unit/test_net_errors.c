@@ -149,14 +149,16 @@ static void test_friction_share_sensors(void)
         double *t = rm_col(m, "Scope", "time", &n), *f1 = rm_col(m, "Scope", "F1", &n);
         double *f2 = rm_col(m, "Scope", "F2", &n);
         CHECK(t && f1 && f2 && n > 2);
-        int seen = 0;
-        for (size_t i = 0; t && f1 && f2 && i < n; i++)
-            if (t[i] > 0.2 && t[i] < 1.5) {     /* both stuck until 250 N at 2.5 s */
-                CHECK_REL(f1[i], -100.0 * t[i] * 50.0 / 250.0, 1e-6);
-                CHECK_REL(f2[i], -100.0 * t[i] * 200.0 / 250.0, 1e-6);
-                seen = 1;
-            }
-        CHECK(seen);
+        /* both stuck until 250 N at 2.5 s: the traces as drawn (straight
+         * lines between samples) */
+        for (double tq = 0.2; t && f1 && f2 && n > 2 && tq < 2.45; tq += 0.1) {
+            size_t i = 1;
+            while (i + 1 < n && t[i] < tq)
+                i++;
+            double w = (tq - t[i - 1]) / (t[i] - t[i - 1]);
+            CHECK_REL(f1[i - 1] + w * (f1[i] - f1[i - 1]), -100.0 * tq * 50.0 / 250.0, 1e-6);
+            CHECK_REL(f2[i - 1] + w * (f2[i] - f2[i - 1]), -100.0 * tq * 200.0 / 250.0, 1e-6);
+        }
         free(t);
         free(f1);
         free(f2);

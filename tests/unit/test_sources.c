@@ -93,10 +93,17 @@ static void test_triangle_sawtooth(void)
         return;
     Col tr = lt_col(m, "S", "tri"), sw = lt_col(m, "S", "saw");
     CHECK_NEAR(lt_maxerr(&tr, 0, 2, tri_ref), 0, 1e-12);
+    /* the corners are samples, located: 0.1 + k/2 (at -1), 0.25 + k/2 (at 3) */
     int corners = 0;
-    for (size_t i = 0; i < tr.n; i++)
-        corners += tr.y[i] == 3 || tr.y[i] == -1;
-    CHECK(corners >= 8);     /* the corners are samples: located */
+    for (int k = 0; k < 8; k++) {
+        double tc = (k & 1 ? 0.25 : 0.1) + 0.5 * (k / 2), yc = k & 1 ? 3 : -1;
+        for (size_t i = 0; i < tr.n; i++)
+            if (fabs(tr.t[i] - tc) < 1e-12 && fabs(tr.y[i] - yc) < 1e-12) {
+                corners++;
+                break;
+            }
+    }
+    CHECK(corners == 8);
     double e = 0, t[16];
     for (size_t i = 0; i + 1 < sw.n; i++) {  /* (the last sample, at the stop time, is before its jump) */
         int before_jump = sw.t[i + 1] == sw.t[i] && sw.y[i + 1] != sw.y[i];
