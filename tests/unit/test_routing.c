@@ -136,8 +136,11 @@ static void test_delay_feedback(void)
     if (!m)
         return;
     Col x = lt_col(m, "S", "x");
-    CHECK_NEAR(lt_maxerr(&x, 0, 3, dde), 0, 1e-8);
-    CHECK_NEAR(lt_val(&x, 2), -0.5, 1e-8);
+    /* within reltol of the range (1.5): the corners the delay passes on
+     * around the loop (of the second derivative at 1, the third at 2) are
+     * breakpoints of its history */
+    CHECK_NEAR(lt_maxerr(&x, 0, 3, dde), 0, 1.5e-9);
+    CHECK_NEAR(lt_val(&x, 2), -0.5, 1.5e-9);
     col_free(&x);
     rm_free(m);
 }
