@@ -16,6 +16,7 @@
  * strictly on the near side when the integrator restarts and its crossing
  * cannot be missed.
  * SPDX-License-Identifier: MIT */
+#include "mech.h"
 #include "registry.h"
 
 #define A NB_PORT(0)
@@ -26,34 +27,6 @@
 #define SPEED_TOL  1e-9   /* rad/s or m/s: a relative speed this small is zero  */
 #define FORCE_TOL  1e-6   /* N*m or N: a contact force this small is zero       */
 #define LENGTH_TOL 1e-9   /* rad or m: gap tolerance of a one-sided hard stop   */
-
-/* Shared with translational.c (which declares them too): */
-int  mech_ref_ports(BlockCtx *c);
-int  mech_body_ports(BlockCtx *c);
-int  mech_body_stamp(BlockCtx *c, NetBuild *nb);
-int  mech_through_stamp(BlockCtx *c, NetBuild *nb);
-int  mech_const_through_stamp(BlockCtx *c, NetBuild *nb);
-int  mech_speed_stamp(BlockCtx *c, NetBuild *nb);
-int  mech_spring_ports(BlockCtx *c);
-int  mech_spring_stamp(BlockCtx *c, NetBuild *nb);
-int  mech_damper_stamp(BlockCtx *c, NetBuild *nb);
-int  mech_friction_ports(BlockCtx *c);
-int  mech_switch_setup(BlockCtx *c);
-int  mech_friction_init(BlockCtx *c);
-int  mech_friction_stamp(BlockCtx *c, NetBuild *nb);
-void mech_friction_zc(BlockCtx *c, double *g);
-int  mech_friction_event(BlockCtx *c);
-void mech_mode_output(BlockCtx *c);
-int  mech_stop_stamp(BlockCtx *c, NetBuild *nb);
-void mech_stop_derivs(BlockCtx *c);
-int  mech_backlash_ports(BlockCtx *c);
-int  mech_backlash_init(BlockCtx *c);
-void mech_backlash_zc(BlockCtx *c, double *g);
-int  mech_backlash_event(BlockCtx *c);
-int  mech_hardstop_ports(BlockCtx *c);
-int  mech_hardstop_init(BlockCtx *c);
-void mech_hardstop_zc(BlockCtx *c, double *g);
-int  mech_hardstop_event(BlockCtx *c);
 
 /*---- helpers ----*/
 
@@ -133,6 +106,68 @@ int mech_speed_stamp(BlockCtx *c, NetBuild *nb)
     return 0;
 }
 
+/*---- position sources: e_B - e_A = the input's rate, a drive value ----*/
+
+/* A jump of the input within an instant: relative to its size, or absolute */
+#define JUMP_REL 1e-9
+#define JUMP_ABS 1e-12
+
+typedef struct { double u0; } PosSrc;   /* the input at the first pass of an instant */
+
+/* The input is feedthrough: the drive value is its rate at the same
+ * evaluation, which the engine then computes at every evaluation. */
+int mech_position_setup(BlockCtx *c)
+{
+    blk_set_ndrive(c, 1);
+    blk_set_feedthrough(c, 0, 1);
+    blk_use_in_rates(c);
+    return blk_priv_alloc(c, sizeof(PosSrc), NULL) ? 0 : blk_error(c, "out of memory");
+}
+
+/* Rates are known once the blocks are set up: a source whose input has none
+ * cannot move its flange. */
+int mech_position_init(BlockCtx *c)
+{
+    if (blk_in_rate(c, 0))
+        return 0;
+    return blk_error(c, "its input has no known rate (time derivative), and the flange moves at that "
+                     "rate: drive it from a continuous block that has one (Sine, Ramp, Integrator, "
+                     "TransferFunction, Lookup1D, SignalFromFile with linear interpolation, or a Gain or "
+                     "Sum of those), not a Step, a discrete or a switched signal");
+}
+
+void mech_position_output(BlockCtx *c)
+{
+    const double *r = blk_in_rate(c, 0);
+    blk_drive(c)[0] = r ? r[0] : 0.0;
+}
+
+/* A position that jumps at an event (a hold or a table stepping) would need
+ * an infinite speed: the rate the flange follows knows nothing of it.  Within
+ * one instant a continuous input keeps its value; a change between the first
+ * pass and a later one is a jump.  The start is exempt: the flange starts
+ * where the input starts. */
+int mech_position_event(BlockCtx *c)
+{
+    PosSrc *ps = blk_priv(c);
+    double u = blk_in(c, 0)[0];
+    if (blk_event_pass(c) == 0 || blk_at_start(c))
+        ps->u0 = u;
+    else if (!(fabs(u - ps->u0) <= JUMP_REL * (fabs(u) + fabs(ps->u0)) + JUMP_ABS))
+        blk_error(c, "its input jumps from %.9g to %.9g: a position source cannot follow a jump (the "
+                  "speed would be infinite); give it a continuous position, or drive the flange "
+                  "with a speed source", ps->u0, u);
+    return 0;
+}
+
+int mech_position_stamp(BlockCtx *c, NetBuild *nb)
+{
+    static const int term[2] = { A, B };
+    static const double coef[2] = { 1.0, -1.0 };
+    nb_con(nb, 2, term, coef, NB_SELF(0), -1.0, 0.0);
+    return 0;
+}
+
 /*---- springs and dampers ----*/
 
 int mech_spring_ports(BlockCtx *c) { return need_positive(c, 0); }
@@ -184,36 +219,42 @@ int mech_friction_init(BlockCtx *c)
     return 0;
 }
 
-int mech_friction_stamp(BlockCtx *c, NetBuild *nb)
+/* Stuck: a joint that holds up to brk.  Sliding: the Coulomb force from A to
+ * B as a source k u + k0 (u signal input `in`, or none), and the viscous
+ * part c_v. */
+static void friction_stamp(BlockCtx *c, NetBuild *nb, double brk, int in, double k, double k0, double cv)
 {
-    int s = blk_mode(c)[0];
     speed_probe(nb);
     int pf = nb_probe(nb);
-    if (s == 0) {
-        int k = joint(nb);
-        nb_con_limit(nb, k, blk_p(c, 0));
-        nb_pl(nb, pf, k, 1.0);
-        return 0;
+    if (blk_mode(c)[0] == 0) {
+        int j = joint(nb);
+        nb_con_limit(nb, j, brk);
+        nb_pl(nb, pf, j, 1.0);
+        return;
     }
-    /* sliding: -(F_C sign(v) + c_v v) from A to B, with v = e_B - e_A */
-    double cv = blk_p(c, 2);
-    nb_ps(nb, pf, nb_src(nb, A, B, -1, 0.0, -blk_p(c, 1) * s), 1.0);
+    nb_ps(nb, pf, nb_src(nb, A, B, in, k, k0), 1.0);
     if (cv > 0) {
         nb_cond(nb, A, B, cv);
         nb_pe(nb, pf, A, cv);
         nb_pe(nb, pf, B, -cv);
     }
+}
+
+/* sliding: -(F_C sign(v) + c_v v) from A to B, with v = e_B - e_A */
+int mech_friction_stamp(BlockCtx *c, NetBuild *nb)
+{
+    friction_stamp(c, nb, blk_p(c, 0), -1, 0.0, -blk_p(c, 1) * blk_mode(c)[0], blk_p(c, 2));
     return 0;
 }
 
 /* with a floor, so that a zero breakaway's condition is never exactly zero */
-static double brk_tol(const BlockCtx *c) { return SWITCH_REL * blk_p(c, 0) + 1e-3 * FORCE_TOL; }
+static double brk_tol(double brk) { return SWITCH_REL * brk + 1e-3 * FORCE_TOL; }
 
-void mech_friction_zc(BlockCtx *c, double *g)
+static void friction_zc(BlockCtx *c, double brk, double *g)
 {
     int s = blk_mode(c)[0];
     if (s == 0) {
-        double f = blk_probe(c, PR_FORCE), brk = blk_p(c, 0), tol = brk_tol(c);
+        double f = blk_probe(c, PR_FORCE), tol = brk_tol(brk);
         g[0] = f - brk - 2 * tol;
         g[1] = -f - brk - 2 * tol;
     } else {
@@ -222,18 +263,20 @@ void mech_friction_zc(BlockCtx *c, double *g)
     }
 }
 
-int mech_friction_event(BlockCtx *c)
+void mech_friction_zc(BlockCtx *c, double *g) { friction_zc(c, blk_p(c, 0), g); }
+
+/* The breakaway limit brk changes at the rate brk_rate. */
+static int friction_event(BlockCtx *c, double brk, double brk_rate)
 {
     int *mode = blk_mode(c), old = mode[0];
     if (old == 0) {
         /* stuck: break away when the holding force exceeds the limit; it
          * then slides the way the force pushes (a force from A to B beyond
          * +brk is holding B back, so B slides backwards relative to A) */
-        double f = blk_probe(c, PR_FORCE), fr = blk_probe_rate(c, PR_FORCE);
-        double brk = blk_p(c, 0), tol = brk_tol(c);
-        if (past(c, f - brk, fr, tol))
+        double f = blk_probe(c, PR_FORCE), fr = blk_probe_rate(c, PR_FORCE), tol = brk_tol(brk);
+        if (past(c, f - brk, fr - brk_rate, tol))
             mode[0] = -1;
-        else if (past(c, -f - brk, -fr, tol))
+        else if (past(c, -f - brk, -fr - brk_rate, tol))
             mode[0] = 1;
     } else {
         double v = blk_probe(c, PR_SPEED);
@@ -243,6 +286,102 @@ int mech_friction_event(BlockCtx *c)
             mode[0] = 0;    /* stuck; the next pass breaks it away again if needed */
     }
     return mode[0] != old;
+}
+
+int mech_friction_event(BlockCtx *c) { return friction_event(c, blk_p(c, 0), 0.0); }
+
+/*---- controlled friction (clutches, brakes): the limits scale with the
+ *     normal force fn (input 0); fn <= 0 is disengaged.  Mode 1 says, while
+ *     sliding, whether fn > 0 (the Coulomb force mu_C geo fn is then a source
+ *     in fn; disengaged it is 0, so a negative fn never pushes); stuck, it is
+ *     1, so that the configurations of a stuck element are one.  The
+ *     Coulomb force is continuous at fn = 0: where exactly it switches does
+ *     not matter, and FORCE_TOL serves as its hysteresis. ----*/
+
+int mech_cfric_check(BlockCtx *c, int i_geo)
+{
+    if (i_geo >= 0 && !(blk_p(c, i_geo) > 0))
+        return blk_perror(c, i_geo, "must be positive (it is %g)", blk_p(c, i_geo));
+    if (blk_p(c, CF_MU_C) > blk_p(c, CF_MU_BRK))
+        return blk_perror(c, CF_MU_C, "the Coulomb coefficient %g must not exceed the breakaway "
+                          "coefficient %g", blk_p(c, CF_MU_C), blk_p(c, CF_MU_BRK));
+    return 0;
+}
+
+int mech_cfric_setup(BlockCtx *c)
+{
+    blk_set_nmode(c, 2);
+    blk_set_nzc(c, 3);
+    return 0;
+}
+
+/* Sliding and engaged, so that the first stamp learns the input. */
+int mech_cfric_init(BlockCtx *c)
+{
+    blk_mode(c)[0] = 1;
+    blk_mode(c)[1] = 1;
+    return 0;
+}
+
+static double cf_fn(const BlockCtx *c) { return blk_in(c, 0)[0]; }
+
+static double cf_fn_rate(const BlockCtx *c)
+{
+    const double *r = blk_in_rate(c, 0);
+    return r ? r[0] : 0.0;
+}
+
+/* The breakaway limit mu_brk geo max(fn, 0) now, and its rate. */
+static double cf_limit(const BlockCtx *c, double geo, double *rate)
+{
+    double fn = cf_fn(c), mu = blk_p(c, CF_MU_BRK) * geo, fr = cf_fn_rate(c);
+    *rate = fn > 0 || (fn == 0 && fr > 0) ? mu * fr : 0.0;
+    return fn > 0 ? mu * fn : 0.0;
+}
+
+/* The limit a stuck element's topology is built with is the one at that
+ * instant: it shares the load of redundant stuck frictions (DESIGN.md,
+ * appendix, step 6), which the network decides when it builds the topology. */
+int mech_cfric_stamp(BlockCtx *c, NetBuild *nb, double geo)
+{
+    double rate, brk = cf_limit(c, geo, &rate);
+    int *mode = blk_mode(c);
+    if (!isfinite(brk))
+        brk = 0;          /* the event callback reports a normal force that is not finite */
+    double k = -blk_p(c, CF_MU_C) * geo * mode[0] * (mode[1] != 0);
+    friction_stamp(c, nb, brk, 0, k, 0.0, blk_p(c, CF_CV));
+    return 0;
+}
+
+void mech_cfric_zc(BlockCtx *c, double *g, double geo)
+{
+    double rate, brk = cf_limit(c, geo, &rate);
+    const int *mode = blk_mode(c);
+    friction_zc(c, isfinite(brk) ? brk : 0, g);
+    double fn = cf_fn(c);
+    if (mode[0] == 0)
+        g[2] = -1;
+    else
+        g[2] = (mode[1] ? -fn : fn) - 2 * FORCE_TOL;
+}
+
+int mech_cfric_event(BlockCtx *c, double geo)
+{
+    double fn = cf_fn(c), fr = cf_fn_rate(c);
+    if (!isfinite(fn)) {
+        blk_error(c, "the normal force fn is %g; it must be finite", fn);
+        return 0;
+    }
+    int *mode = blk_mode(c), old = mode[1];
+    double rate, brk = cf_limit(c, geo, &rate);
+    int changed = friction_event(c, brk, rate);
+    if (mode[0] == 0)
+        mode[1] = 1;
+    else if (mode[1] && past(c, -fn, -fr, FORCE_TOL))
+        mode[1] = 0;
+    else if (!mode[1] && past(c, fn, fr, FORCE_TOL))
+        mode[1] = 1;
+    return changed || mode[1] != old;
 }
 
 void mech_mode_output(BlockCtx *c)
@@ -364,7 +503,7 @@ void mech_hardstop_zc(BlockCtx *c, double *g) { stop_zc(c, blk_p(c, 1), blk_p(c,
 int mech_hardstop_event(BlockCtx *c) { return stop_event(c, blk_p(c, 1), blk_p(c, 0)); }
 
 /* setup of backlash and hard stop: the displacement state */
-static int stop_setup(BlockCtx *c)
+int mech_stop_setup(BlockCtx *c)
 {
     blk_set_nx(c, 1);
     return mech_switch_setup(c);
@@ -395,6 +534,8 @@ static const PhysPortSpec ref_port[] = { { "A", DOM_ROT } };
 static const PortSpec state_out[] = { { "state", 1 } };
 static const PortSpec t_in[] = { { "T", 1 } };
 static const PortSpec w_in[] = { { "w", 1 } };
+static const PortSpec theta_in[] = { { "theta", 1 } };
+static const PortSpec fn_in[] = { { "fn", 1 } };
 
 #define REF_PARAM { "reference", PK_BOOL, "1", PS_SCALAR, NAN, NAN, "", \
                     "second flange (A) connected to the reference frame", NULL }
@@ -441,6 +582,17 @@ static const BlockType speed_source = {
     .in = w_in, .n_in = 1, .phys = ab, .n_phys = 2,
     .params = ref_params, .n_params = COUNT(ref_params),
     .flags = BT_PHYSICAL, .ports = mech_ref_ports, .stamp = mech_speed_stamp,
+};
+
+static const BlockType position_source = {
+    .name = "RotationalPositionSource", .family = "rotational",
+    .help = "controlled angle of flange B relative to flange A (input theta): B turns at the input's "
+            "rate, which must be known; the angle starts at the input's initial value",
+    .in = theta_in, .n_in = 1, .phys = ab, .n_phys = 2,
+    .params = ref_params, .n_params = COUNT(ref_params),
+    .flags = BT_PHYSICAL, .ports = mech_ref_ports, .setup = mech_position_setup,
+    .init = mech_position_init, .output = mech_position_output, .event = mech_position_event,
+    .stamp = mech_position_stamp,
 };
 
 static const ParamSpec spring_params[] = {
@@ -491,7 +643,7 @@ static const BlockType rotational_backlash = {
     .out = state_out, .n_out = 1, .phys = ab, .n_phys = 2,
     .params = backlash_params, .n_params = COUNT(backlash_params),
     .flags = BT_PHYSICAL | BT_PROBE_STATIC,
-    .ports = mech_backlash_ports, .setup = stop_setup, .init = mech_backlash_init,
+    .ports = mech_backlash_ports, .setup = mech_stop_setup, .init = mech_backlash_init,
     .output = mech_mode_output, .derivs = mech_stop_derivs, .zc = mech_backlash_zc,
     .event = mech_backlash_event, .stamp = mech_stop_stamp,
 };
@@ -508,7 +660,7 @@ static const BlockType rotational_hard_stop = {
     .out = state_out, .n_out = 1, .phys = ab, .n_phys = 2,
     .params = hardstop_params, .n_params = COUNT(hardstop_params),
     .flags = BT_PHYSICAL | BT_PROBE_STATIC,
-    .ports = mech_hardstop_ports, .setup = stop_setup, .init = mech_hardstop_init,
+    .ports = mech_hardstop_ports, .setup = mech_stop_setup, .init = mech_hardstop_init,
     .output = mech_mode_output, .derivs = mech_stop_derivs, .zc = mech_hardstop_zc,
     .event = mech_hardstop_event, .stamp = mech_stop_stamp,
 };
@@ -531,6 +683,59 @@ static const BlockType rotational_friction = {
     .stamp = mech_friction_stamp,
 };
 
+/*---- clutch and brake: controlled friction with the effective radius R ----*/
+
+enum { CF_R = CF_OWN, CF_REF };
+
+static int clutch_ports(BlockCtx *c) { return mech_cfric_check(c, CF_R); }
+
+static int brake_ports(BlockCtx *c)
+{
+    if (blk_pbool(c, CF_REF))
+        blk_phys_off(c, 0);
+    return mech_cfric_check(c, CF_R);
+}
+
+static int clutch_stamp(BlockCtx *c, NetBuild *nb) { return mech_cfric_stamp(c, nb, blk_p(c, CF_R)); }
+static void clutch_zc(BlockCtx *c, double *g) { mech_cfric_zc(c, g, blk_p(c, CF_R)); }
+static int clutch_event(BlockCtx *c) { return mech_cfric_event(c, blk_p(c, CF_R)); }
+
+#define CFRIC_PARAMS \
+    { "mu_brk", PK_EXPR, NULL, PS_SCALAR, 0, NAN, "", "breakaway (static) friction coefficient", NULL }, \
+    { "mu_C", PK_EXPR, NULL, PS_SCALAR, 0, NAN, "", "Coulomb (sliding) friction coefficient (<= mu_brk)", NULL }, \
+    { "c_v", PK_EXPR, "0", PS_SCALAR, 0, NAN, "N*m*s/rad", \
+      "viscous friction coefficient while sliding, engaged or not", NULL }, \
+    { "R", PK_EXPR, NULL, PS_SCALAR, 0, NAN, "m", \
+      "effective friction radius (plates: N (r_o + r_i)/2 for N friction faces)", NULL }
+
+static const ParamSpec clutch_params[] = { CFRIC_PARAMS };
+static const ParamSpec brake_params[] = {
+    CFRIC_PARAMS,
+    { "reference", PK_BOOL, "1", PS_SCALAR, NAN, NAN, "", "housing (flange A) fixed to the reference frame", NULL },
+};
+
+static const BlockType rotational_clutch = {
+    .name = "RotationalClutch", .family = "rotational",
+    .help = "stick/slip friction between A and B pressed by the normal force fn (input): stuck up to "
+            "mu_brk R fn, sliding -(mu_C R fn sign w + c_v w); fn <= 0 disengaged; output state -1/0/+1",
+    .in = fn_in, .n_in = 1, .out = state_out, .n_out = 1, .phys = ab, .n_phys = 2,
+    .params = clutch_params, .n_params = COUNT(clutch_params),
+    .flags = BT_PHYSICAL | BT_PROBE_STATIC,
+    .ports = clutch_ports, .setup = mech_cfric_setup, .init = mech_cfric_init,
+    .output = mech_mode_output, .zc = clutch_zc, .event = clutch_event, .stamp = clutch_stamp,
+};
+
+static const BlockType rotational_brake = {
+    .name = "RotationalBrake", .family = "rotational",
+    .help = "a clutch whose flange A is the housing, on the reference frame unless reference is false: "
+            "stuck up to mu_brk R fn, sliding -(mu_C R fn sign w + c_v w); output state -1/0/+1",
+    .in = fn_in, .n_in = 1, .out = state_out, .n_out = 1, .phys = ab, .n_phys = 2,
+    .params = brake_params, .n_params = COUNT(brake_params),
+    .flags = BT_PHYSICAL | BT_PROBE_STATIC,
+    .ports = brake_ports, .setup = mech_cfric_setup, .init = mech_cfric_init,
+    .output = mech_mode_output, .zc = clutch_zc, .event = clutch_event, .stamp = clutch_stamp,
+};
+
 static const BlockType rotational_reference = {
     .name = "RotationalReference", .family = "rotational",
     .help = "the rotational reference frame (angle and speed 0)",
@@ -540,5 +745,5 @@ static const BlockType rotational_reference = {
 const BlockType *const rotational_blocks[] = {
     &inertia, &torque_source, &constant_torque, &speed_source, &torsion_spring, &rotational_damper,
     &gear, &rotational_backlash, &rotational_hard_stop, &rotational_friction, &rotational_reference,
-    NULL,
+    &position_source, &rotational_clutch, &rotational_brake, NULL,
 };

@@ -4,41 +4,8 @@
  * units.  Port A is the unmarked flange, B the marked one; forces flow from A
  * to B, speeds are of B relative to A.
  * SPDX-License-Identifier: MIT */
+#include "mech.h"
 #include "registry.h"
-
-/* Defined in rotational.c (which declares them too). */
-int  mech_ref_ports(BlockCtx *c);
-int  mech_body_ports(BlockCtx *c);
-int  mech_body_stamp(BlockCtx *c, NetBuild *nb);
-int  mech_through_stamp(BlockCtx *c, NetBuild *nb);
-int  mech_const_through_stamp(BlockCtx *c, NetBuild *nb);
-int  mech_speed_stamp(BlockCtx *c, NetBuild *nb);
-int  mech_spring_ports(BlockCtx *c);
-int  mech_spring_stamp(BlockCtx *c, NetBuild *nb);
-int  mech_damper_stamp(BlockCtx *c, NetBuild *nb);
-int  mech_friction_ports(BlockCtx *c);
-int  mech_switch_setup(BlockCtx *c);
-int  mech_friction_init(BlockCtx *c);
-int  mech_friction_stamp(BlockCtx *c, NetBuild *nb);
-void mech_friction_zc(BlockCtx *c, double *g);
-int  mech_friction_event(BlockCtx *c);
-void mech_mode_output(BlockCtx *c);
-int  mech_stop_stamp(BlockCtx *c, NetBuild *nb);
-void mech_stop_derivs(BlockCtx *c);
-int  mech_backlash_ports(BlockCtx *c);
-int  mech_backlash_init(BlockCtx *c);
-void mech_backlash_zc(BlockCtx *c, double *g);
-int  mech_backlash_event(BlockCtx *c);
-int  mech_hardstop_ports(BlockCtx *c);
-int  mech_hardstop_init(BlockCtx *c);
-void mech_hardstop_zc(BlockCtx *c, double *g);
-int  mech_hardstop_event(BlockCtx *c);
-
-static int stop_setup(BlockCtx *c)
-{
-    blk_set_nx(c, 1);
-    return mech_switch_setup(c);
-}
 
 /*---- rack and pinion ----*/
 
@@ -69,6 +36,8 @@ static const PhysPortSpec rack_port[] = { { "rot", DOM_ROT }, { "trans", DOM_TRA
 static const PortSpec state_out[] = { { "state", 1 } };
 static const PortSpec f_in[] = { { "F", 1 } };
 static const PortSpec v_in[] = { { "v", 1 } };
+static const PortSpec x_in[] = { { "x", 1 } };
+static const PortSpec fn_in[] = { { "fn", 1 } };
 
 #define REF_PARAM { "reference", PK_BOOL, "1", PS_SCALAR, NAN, NAN, "", \
                     "second flange (A) connected to the reference frame", NULL }
@@ -117,6 +86,17 @@ static const BlockType speed_source = {
     .flags = BT_PHYSICAL, .ports = mech_ref_ports, .stamp = mech_speed_stamp,
 };
 
+static const BlockType position_source = {
+    .name = "TranslationalPositionSource", .family = "translational",
+    .help = "controlled position of flange B relative to flange A (input x): B moves at the input's "
+            "rate, which must be known; the position starts at the input's initial value",
+    .in = x_in, .n_in = 1, .phys = ab, .n_phys = 2,
+    .params = ref_params, .n_params = COUNT(ref_params),
+    .flags = BT_PHYSICAL, .ports = mech_ref_ports, .setup = mech_position_setup,
+    .init = mech_position_init, .output = mech_position_output, .event = mech_position_event,
+    .stamp = mech_position_stamp,
+};
+
 static const ParamSpec spring_params[] = {
     { "c", PK_EXPR, NULL, PS_SCALAR, 0, NAN, "N/m", "spring constant", NULL },
     { "x0", PK_EXPR, "0", PS_SCALAR, NAN, NAN, "m", "equilibrium (unstretched) displacement", NULL },
@@ -160,6 +140,40 @@ static const BlockType friction = {
     .stamp = mech_friction_stamp,
 };
 
+/* Brake: controlled friction between the housing A (on the frame unless
+ * "reference" is false) and B; a force needs no radius. */
+enum { BR_REF = CF_OWN };
+
+static int brake_ports(BlockCtx *c)
+{
+    if (blk_pbool(c, BR_REF))
+        blk_phys_off(c, 0);
+    return mech_cfric_check(c, -1);
+}
+
+static int brake_stamp(BlockCtx *c, NetBuild *nb) { return mech_cfric_stamp(c, nb, 1.0); }
+static void brake_zc(BlockCtx *c, double *g) { mech_cfric_zc(c, g, 1.0); }
+static int brake_event(BlockCtx *c) { return mech_cfric_event(c, 1.0); }
+
+static const ParamSpec brake_params[] = {
+    { "mu_brk", PK_EXPR, NULL, PS_SCALAR, 0, NAN, "", "breakaway (static) friction coefficient", NULL },
+    { "mu_C", PK_EXPR, NULL, PS_SCALAR, 0, NAN, "", "Coulomb (sliding) friction coefficient (<= mu_brk)", NULL },
+    { "c_v", PK_EXPR, "0", PS_SCALAR, 0, NAN, "N*s/m", "viscous friction coefficient while sliding, engaged or not", NULL },
+    { "reference", PK_BOOL, "1", PS_SCALAR, NAN, NAN, "", "housing (flange A) fixed to the reference frame", NULL },
+};
+
+static const BlockType brake = {
+    .name = "TranslationalBrake", .family = "translational",
+    .help = "stick/slip friction between the housing A and B pressed by the normal force fn (input): "
+            "stuck up to mu_brk fn, sliding -(mu_C fn sign v + c_v v); fn <= 0 disengaged; "
+            "output state -1/0/+1",
+    .in = fn_in, .n_in = 1, .out = state_out, .n_out = 1, .phys = ab, .n_phys = 2,
+    .params = brake_params, .n_params = COUNT(brake_params),
+    .flags = BT_PHYSICAL | BT_PROBE_STATIC,
+    .ports = brake_ports, .setup = mech_cfric_setup, .init = mech_cfric_init,
+    .output = mech_mode_output, .zc = brake_zc, .event = brake_event, .stamp = brake_stamp,
+};
+
 static const ParamSpec backlash_params[] = {
     { "b", PK_EXPR, NULL, PS_SCALAR, 0, NAN, "m", "total backlash (0: a rigid joint)", NULL },
     { "x0", PK_EXPR, "0", PS_SCALAR, NAN, NAN, "m", "initial displacement of B relative to A", NULL },
@@ -172,7 +186,7 @@ static const BlockType backlash = {
     .out = state_out, .n_out = 1, .phys = ab, .n_phys = 2,
     .params = backlash_params, .n_params = COUNT(backlash_params),
     .flags = BT_PHYSICAL | BT_PROBE_STATIC,
-    .ports = mech_backlash_ports, .setup = stop_setup, .init = mech_backlash_init,
+    .ports = mech_backlash_ports, .setup = mech_stop_setup, .init = mech_backlash_init,
     .output = mech_mode_output, .derivs = mech_stop_derivs, .zc = mech_backlash_zc,
     .event = mech_backlash_event, .stamp = mech_stop_stamp,
 };
@@ -189,7 +203,7 @@ static const BlockType hard_stop = {
     .out = state_out, .n_out = 1, .phys = ab, .n_phys = 2,
     .params = hardstop_params, .n_params = COUNT(hardstop_params),
     .flags = BT_PHYSICAL | BT_PROBE_STATIC,
-    .ports = mech_hardstop_ports, .setup = stop_setup, .init = mech_hardstop_init,
+    .ports = mech_hardstop_ports, .setup = mech_stop_setup, .init = mech_hardstop_init,
     .output = mech_mode_output, .derivs = mech_stop_derivs, .zc = mech_hardstop_zc,
     .event = mech_hardstop_event, .stamp = mech_stop_stamp,
 };
@@ -213,5 +227,5 @@ static const BlockType rack_and_pinion = {
 
 const BlockType *const translational_blocks[] = {
     &mass, &force_source, &constant_force, &speed_source, &spring, &damper, &friction,
-    &backlash, &hard_stop, &reference, &rack_and_pinion, NULL,
+    &backlash, &hard_stop, &reference, &rack_and_pinion, &position_source, &brake, NULL,
 };
