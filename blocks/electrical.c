@@ -187,6 +187,157 @@ static const BlockType current_source = {
     .stamp = ccs_stamp,
 };
 
+/*---- DCCurrentSource ----*/
+
+static const ParamSpec dci_params[] = {
+    { "I", PK_EXPR, NULL, PS_SCALAR, NAN, NAN, "A", "current from p through the source to n", NULL },
+};
+
+static int dci_stamp(BlockCtx *c, NetBuild *nb)
+{
+    nb_src(nb, P, N, -1, 0.0, blk_p(c, 0));
+    return 0;
+}
+
+static const BlockType dc_current_source = {
+    .name = "DCCurrentSource", .family = "electrical",
+    .help = "ideal constant current source: I flows from p through the source to n (into the circuit "
+            "at n), as CurrentSource",
+    .phys = pn_ports, .n_phys = COUNT(pn_ports),
+    .params = dci_params, .n_params = COUNT(dci_params),
+    .flags = BT_PHYSICAL,
+    .stamp = dci_stamp,
+};
+
+/*---- Transformer and MutualInductance ----*/
+
+/* Two windings on one core, as the T circuit: each winding's resistance and
+ * leakage inductance in series from its terminal p, the magnetizing
+ * inductance across the primary's ideal winding, and the ideal transformer
+ * itself as one constraint on the four terminals of the ideal windings,
+ * v1 = n v2: its multiplier is the current into the ideal primary i1', and
+ * the secondary then carries i2 = -n i1' (currents into the p terminals). */
+enum { T_P1, T_N1, T_P2, T_N2 };
+
+typedef struct { double n, r1, l1, r2, l2, lm; } Windings;
+
+/* A resistance r (if > 0), then an inductance l (if > 0) in series from
+ * terminal t through internal nodes inner and inner + 1: the terminal the
+ * chain ends at. */
+static int series_rl(NetBuild *nb, int t, double r, double l, int inner)
+{
+    if (r > 0) {
+        nb_cond(nb, t, NB_INNER(inner), 1.0 / r);
+        t = NB_INNER(inner);
+    }
+    if (l > 0) {
+        nb_ind(nb, t, NB_INNER(inner + 1), l, 0.0);
+        t = NB_INNER(inner + 1);
+    }
+    return t;
+}
+
+static void windings_stamp(NetBuild *nb, const Windings *w)
+{
+    int w1 = series_rl(nb, NB_PORT(T_P1), w->r1, w->l1, 0);
+    int w2 = series_rl(nb, NB_PORT(T_P2), w->r2, w->l2, 2);
+    if (isfinite(w->lm))
+        nb_ind(nb, w1, NB_PORT(T_N1), w->lm, 0.0);
+    const int term[4] = { w1, NB_PORT(T_N1), w2, NB_PORT(T_N2) };
+    const double coef[4] = { 1.0, -1.0, -w->n, w->n };
+    nb_con(nb, 4, term, coef, -1, 0.0, 0.0);
+}
+
+static const PhysPortSpec two_windings[] = {
+    { "p1", DOM_ELEC }, { "n1", DOM_ELEC }, { "p2", DOM_ELEC }, { "n2", DOM_ELEC },
+};
+
+enum { TR_N, TR_R1, TR_R2, TR_L1, TR_L2, TR_LM };
+
+static const ParamSpec transformer_params[] = {
+    { "n", PK_EXPR, NULL, PS_SCALAR, NAN, NAN, "", "turns ratio N1/N2: v1 = n v2 (negative: reversed winding)", NULL },
+    { "R1", PK_EXPR, "0", PS_SCALAR, 0.0, NAN, "Ohm", "primary winding resistance", NULL },
+    { "R2", PK_EXPR, "0", PS_SCALAR, 0.0, NAN, "Ohm", "secondary winding resistance", NULL },
+    { "L1", PK_EXPR, "0", PS_SCALAR, 0.0, NAN, "H", "primary leakage inductance", NULL },
+    { "L2", PK_EXPR, "0", PS_SCALAR, 0.0, NAN, "H", "secondary leakage inductance", NULL },
+    { "Lm", PK_EXPR, "inf", PS_SCALAR, 0.0, INFINITY, "H",
+      "magnetizing inductance, seen from the primary (inf: none, an ideal core)", NULL },
+};
+
+static int transformer_ports(BlockCtx *c)
+{
+    if (blk_p(c, TR_N) == 0)
+        return blk_perror(c, TR_N, "the turns ratio must be nonzero");
+    if (!(blk_p(c, TR_LM) > 0))
+        return blk_perror(c, TR_LM, "the magnetizing inductance must be > 0 (inf for none)");
+    return 0;
+}
+
+static int transformer_stamp(BlockCtx *c, NetBuild *nb)
+{
+    Windings w = { blk_p(c, TR_N), blk_p(c, TR_R1), blk_p(c, TR_L1), blk_p(c, TR_R2), blk_p(c, TR_L2),
+                   blk_p(c, TR_LM) };
+    windings_stamp(nb, &w);
+    return 0;
+}
+
+static const BlockType transformer = {
+    .name = "Transformer", .family = "electrical",
+    .help = "two-winding transformer: ideal (v1 = n v2, i2 = -n i1) by default, with winding resistances, "
+            "leakage and magnetizing inductances as given; primary p1-n1, secondary p2-n2",
+    .phys = two_windings, .n_phys = COUNT(two_windings),
+    .params = transformer_params, .n_params = COUNT(transformer_params),
+    .flags = BT_PHYSICAL,
+    .ports = transformer_ports, .stamp = transformer_stamp,
+};
+
+/* Coupled inductors v1 = L1 i1' + M i2', v2 = M i1' + L2 i2' as the T
+ * circuit with the ratio a = sign(M) sqrt(L1/L2): magnetizing a M, leakages
+ * L1 - a M = (1 - k) L1 and L2 - M/a = (1 - k) L2, k = |M| / sqrt(L1 L2). */
+enum { MI_L1, MI_L2, MI_M, MI_R1, MI_R2 };
+
+static const ParamSpec mutual_params[] = {
+    { "L1", PK_EXPR, NULL, PS_SCALAR, 0.0, NAN, "H", "self-inductance of winding 1", NULL },
+    { "L2", PK_EXPR, NULL, PS_SCALAR, 0.0, NAN, "H", "self-inductance of winding 2", NULL },
+    { "M", PK_EXPR, NULL, PS_SCALAR, NAN, NAN, "H", "mutual inductance, 0 < |M| <= sqrt(L1 L2)", NULL },
+    { "R1", PK_EXPR, "0", PS_SCALAR, 0.0, NAN, "Ohm", "resistance of winding 1", NULL },
+    { "R2", PK_EXPR, "0", PS_SCALAR, 0.0, NAN, "Ohm", "resistance of winding 2", NULL },
+};
+
+static int mutual_ports(BlockCtx *c)
+{
+    double l1 = blk_p(c, MI_L1), l2 = blk_p(c, MI_L2), m = blk_p(c, MI_M);
+    if (!(l1 > 0))
+        return blk_perror(c, MI_L1, "the inductance must be > 0");
+    if (!(l2 > 0))
+        return blk_perror(c, MI_L2, "the inductance must be > 0");
+    if (m == 0)
+        return blk_perror(c, MI_M, "is 0: the windings are not coupled; use two Inductors");
+    if (fabs(m) > sqrt(l1 * l2) * (1 + 1e-12))
+        return blk_perror(c, MI_M, "|M| = %g exceeds sqrt(L1 L2) = %g: the coupling factor would be above 1",
+                          fabs(m), sqrt(l1 * l2));
+    return 0;
+}
+
+static int mutual_stamp(BlockCtx *c, NetBuild *nb)
+{
+    double l1 = blk_p(c, MI_L1), l2 = blk_p(c, MI_L2), m = blk_p(c, MI_M);
+    double a = copysign(sqrt(l1 / l2), m), k = fmin(1.0, fabs(m) / sqrt(l1 * l2));
+    Windings w = { a, blk_p(c, MI_R1), (1 - k) * l1, blk_p(c, MI_R2), (1 - k) * l2, a * m };
+    windings_stamp(nb, &w);
+    return 0;
+}
+
+static const BlockType mutual_inductance = {
+    .name = "MutualInductance", .family = "electrical",
+    .help = "two coupled inductors: v1 = L1 di1/dt + M di2/dt, v2 = M di1/dt + L2 di2/dt (currents into "
+            "p1 and p2), with winding resistances R1, R2",
+    .phys = two_windings, .n_phys = COUNT(two_windings),
+    .params = mutual_params, .n_params = COUNT(mutual_params),
+    .flags = BT_PHYSICAL,
+    .ports = mutual_ports, .stamp = mutual_stamp,
+};
+
 /*---- Ground ----*/
 
 static const PhysPortSpec ground_port[] = { { "p", DOM_ELEC } };
@@ -407,5 +558,5 @@ static const BlockType diode = {
 const BlockType *const electrical_blocks[] = {
     &resistor, &inductor, &capacitor, &dc_voltage_source, &voltage_source,
     &current_source, &ground, &voltmeter, &ammeter, &ideal_switch, &diode,
-    NULL,
+    &dc_current_source, &transformer, &mutual_inductance, NULL,
 };
