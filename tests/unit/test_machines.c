@@ -177,6 +177,39 @@ static void test_dc_generator(void)
     rm_free(m);
 }
 
+/* models/examples/dc_motor_chopper.json: the averages over whole periods of
+ * the periodic steady state obey the DC equations with the mean voltage D V. */
+static double mean_over(const Col *c, double t0, double t1)
+{
+    double s = 0;
+    for (size_t i = 1; i < c->n; i++) {
+        double a = fmax(c->t[i - 1], t0), b = fmin(c->t[i], t1);
+        if (b > a) {
+            double ya = lt_val(c, a), yb = c->t[i] <= t1 ? c->y[i] : lt_val(c, b);
+            s += (b - a) * (ya + yb) / 2;
+        }
+    }
+    return s / (t1 - t0);
+}
+
+static void test_chopper(void)
+{
+    const double V = 24, Ra = 1, K = 0.05, F = 1e-4;
+    const double duty[] = { 0.5, 0.2 };
+    for (int k = 0; k < 2; k++) {
+        char set[32];
+        snprintf(set, sizeof set, "D=%g", duty[k]);
+        const char *sets[] = { set, NULL };
+        Model *m = lt_run_file("models/examples/dc_motor_chopper.json", sets);
+        Col w = lt_col(m, "Scope", "Speed [rad/s]"), i = lt_col(m, "Scope", "Armature current [A]");
+        double ws = K * duty[k] * V / (Ra * F + K * K);
+        CHECK_REL(mean_over(&w, 1.4, 1.5), ws, 1e-6);
+        CHECK_REL(mean_over(&i, 1.4, 1.5), F * ws / K, 1e-5);   /* a ripple of 0.3 A around 0.46 A */
+        col_free(&w), col_free(&i);
+        rm_free(m);
+    }
+}
+
 /*---- the transformer ----*/
 
 /* V = 10 through Rs = 2 into n = 5, loaded by R = 3 and L = 0.6 */
@@ -356,6 +389,7 @@ int main(void)
     test_dc_motor();
     test_dc_motor_parts();
     test_dc_generator();
+    test_chopper();
     test_transformer();
     test_magnetizing();
     test_mutual();

@@ -200,6 +200,80 @@ static void test_position_rotational(void)
     rm_free(m);
 }
 
+/*---- the examples ----*/
+
+/* models/examples/clutch_launch.json: J_e = 0.2, T_e = 100, w0 = 100,
+ * J_v = 5, fn = min(a t, F_max) with a = 2000, F_max = 4000, mu_C R = 0.036 */
+static const double L_Je = 0.2, L_Te = 100, L_w0 = 100, L_Jv = 5, L_a = 2000, L_F = 4000, L_k = 0.3 * 0.12;
+
+static double launch_tr(void) { return L_F / L_a; }     /* the pedal reaches F_max */
+static double launch_we(double t)                        /* while slipping */
+{
+    double tr = launch_tr(), s = fmin(t, tr);
+    double w = L_w0 + (L_Te * s - L_k * L_a * s * s / 2) / L_Je;
+    return t <= tr ? w : w + (L_Te - L_k * L_F) * (t - tr) / L_Je;
+}
+static double launch_wv(double t)
+{
+    double tr = launch_tr(), s = fmin(t, tr);
+    double w = L_k * L_a * s * s / 2 / L_Jv;
+    return t <= tr ? w : w + L_k * L_F * (t - tr) / L_Jv;
+}
+static double launch_tlock(void)
+{
+    double tr = launch_tr(), slip = launch_we(tr) - launch_wv(tr);
+    return tr + slip / ((L_k * L_F - L_Te) / L_Je + L_k * L_F / L_Jv);
+}
+static double launch_w(double t, int engine)
+{
+    double tl = launch_tlock();
+    if (t < tl)
+        return engine ? launch_we(t) : launch_wv(t);
+    return launch_we(tl) + L_Te / (L_Je + L_Jv) * (t - tl);
+}
+static double launch_e(double t) { return launch_w(t, 1); }
+static double launch_v(double t) { return launch_w(t, 0); }
+
+static void test_clutch_launch(void)
+{
+    Model *m = lt_run_file("models/examples/clutch_launch.json", NULL);
+    Col we = lt_col(m, "Scope", "Engine speed [rad/s]"), wv = lt_col(m, "Scope", "Clutch speed [rad/s]");
+    Col st = lt_col(m, "Scope", "Clutch state");
+    double tl = launch_tlock();
+    CHECK(tl > launch_tr() && tl < 5);
+    CHECK_NEAR(first_eq(&st, 1e-9, 0), tl, 1e-8);
+    CHECK(lt_maxerr(&we, 0, tl - 1e-6, launch_e) < 1e-9 * 450);
+    CHECK(lt_maxerr(&wv, 0, tl - 1e-6, launch_v) < 1e-9 * 100);
+    CHECK(lt_maxerr(&we, tl + 1e-6, 5, launch_e) < 1e-6);
+    CHECK(lt_maxerr(&wv, tl + 1e-6, 5, launch_v) < 1e-6);
+    CHECK(lt_val(&st, 5) == 0);        /* it holds J_v T_e / (J_e + J_v) = 96 < mu_brk R F_max = 168 */
+    col_free(&we), col_free(&wv), col_free(&st);
+    rm_free(m);
+}
+
+/* models/examples/quarter_car_curb.json: the network against its own
+ * equations as a StateSpace block, and the tire force kt (road - wheel). */
+static void test_quarter_car(void)
+{
+    Model *m = lt_run_file("models/examples/quarter_car_curb.json", NULL);
+    Col road = lt_col(m, "Scope", "Road [m]"), body = lt_col(m, "Scope", "Body [m]");
+    Col wheel = lt_col(m, "Scope", "Wheel [m]"), tire = lt_col(m, "Scope", "Tire force [N]");
+    Col be = lt_col(m, "Scope", "Body (equations) [m]"), we = lt_col(m, "Scope", "Wheel (equations) [m]");
+    double eb = 0, ew = 0, ef = 0, bmax = 0;
+    for (size_t i = 0; i < body.n; i++) {
+        eb = fmax(eb, fabs(body.y[i] - be.y[i]));
+        ew = fmax(ew, fabs(wheel.y[i] - we.y[i]));
+        ef = fmax(ef, fabs(tire.y[i] - 160000 * (road.y[i] - wheel.y[i])));
+        bmax = fmax(bmax, body.y[i]);
+    }
+    CHECK(eb < 1e-10 && ew < 1e-10);     /* of 5 cm */
+    CHECK(ef < 1e-6);                    /* of 2.6 kN */
+    CHECK(bmax > 0.07 && bmax < 0.09);   /* the body overshoots the curb */
+    CHECK_NEAR(lt_val(&road, 1), 0.05, 0);
+    col_free(&road), col_free(&body), col_free(&wheel), col_free(&tire), col_free(&be), col_free(&we);
+    rm_free(m);
+}
+
 /*---- errors ----*/
 
 static void test_errors(void)
@@ -237,6 +311,8 @@ int main(void)
     test_brake_breakaway();
     test_position_spring_mass();
     test_position_rotational();
+    test_clutch_launch();
+    test_quarter_car();
     test_errors();
     lt_cleanup();
     return MT_DONE();
