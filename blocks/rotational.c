@@ -108,11 +108,15 @@ int mech_speed_stamp(BlockCtx *c, NetBuild *nb)
 
 /*---- position sources: e_B - e_A = the input's rate, a drive value ----*/
 
-/* A jump of the input within an instant: relative to its size, or absolute */
-#define JUMP_REL 1e-9
-#define JUMP_ABS 1e-12
+/* A jump of the input within an instant: beyond its round-off (relative to
+ * its size, and what it moves in a time window far above the integrator's
+ * root location, where a continuous input may switch its formula), or an
+ * absolute floor */
+#define JUMP_REL  1e-9
+#define JUMP_TIME 1e-10   /* relative to 1 + |t| */
+#define JUMP_ABS  1e-12
 
-typedef struct { double u0; } PosSrc;   /* the input at the first pass of an instant */
+typedef struct { double u0, r0; } PosSrc;   /* input and rate at the first pass of an instant */
 
 /* The input is feedthrough: the drive value is its rate at the same
  * evaluation, which the engine then computes at every evaluation. */
@@ -136,11 +140,13 @@ int mech_position_init(BlockCtx *c)
                      "Sum of those), not a Step, a discrete or a switched signal");
 }
 
-void mech_position_output(BlockCtx *c)
+static double in_rate0(const BlockCtx *c)
 {
     const double *r = blk_in_rate(c, 0);
-    blk_drive(c)[0] = r ? r[0] : 0.0;
+    return r ? r[0] : 0.0;
 }
+
+void mech_position_output(BlockCtx *c) { blk_drive(c)[0] = in_rate0(c); }
 
 /* A position that jumps at an event (a hold or a table stepping) would need
  * an infinite speed: the rate the flange follows knows nothing of it.  Within
@@ -150,10 +156,15 @@ void mech_position_output(BlockCtx *c)
 int mech_position_event(BlockCtx *c)
 {
     PosSrc *ps = blk_priv(c);
-    double u = blk_in(c, 0)[0];
-    if (blk_event_pass(c) == 0 || blk_at_start(c))
+    double u = blk_in(c, 0)[0], r = in_rate0(c);
+    if (blk_event_pass(c) == 0 || blk_at_start(c)) {
         ps->u0 = u;
-    else if (!(fabs(u - ps->u0) <= JUMP_REL * (fabs(u) + fabs(ps->u0)) + JUMP_ABS))
+        ps->r0 = r;
+        return 0;
+    }
+    double tol = JUMP_REL * (fabs(u) + fabs(ps->u0)) + JUMP_ABS
+               + JUMP_TIME * (1 + fabs(blk_t(c))) * fmax(fabs(r), fabs(ps->r0));
+    if (!(fabs(u - ps->u0) <= tol))
         blk_error(c, "its input jumps from %.9g to %.9g: a position source cannot follow a jump (the "
                   "speed would be infinite); give it a continuous position, or drive the flange "
                   "with a speed source", ps->u0, u);

@@ -61,23 +61,35 @@ static __attribute__((unused)) Model *lt_run_file(const char *path, const char *
 /* Run a model written as JSON (file lt_dir/model.json). */
 static __attribute__((unused)) Model *lt_run(const char *json) { return lt_run_file(lt_write("model.json", json), NULL); }
 
-/* The messages of a model that must fail to compile or run (static). */
-static __attribute__((unused)) const char *lt_fails(const char *json)
+/* The messages of a model file that must fail to compile or run, with
+ * --set style assignments (static); `shown` is printed if it ran (NULL:
+ * the path). */
+static __attribute__((unused)) const char *lt_fails_shown(const char *path, const char *const *sets, const char *shown)
 {
     static char out[8192];
-    const char *path = lt_write("model.json", json);
     RmCapture cap;
     rm_capture_begin(&cap);
-    Model *m = rm_run(path, NULL, NAN, &cap.d);
+    Model *m = rm_run(path, sets, NAN, &cap.d);
     snprintf(out, sizeof out, "%s", rm_capture_end(&cap));
     CHECK(m == NULL);
     CHECK(cap.d.n_err > 0);
     if (m) {
-        fprintf(stderr, "model ran but should have failed:\n%s\n", json);
+        fprintf(stderr, "model ran but should have failed:\n%s\n", shown ? shown : path);
         rm_free(m);
     }
     free(cap.buf);
     return out;
+}
+
+static __attribute__((unused)) const char *lt_fails_file(const char *path, const char *const *sets)
+{
+    return lt_fails_shown(path, sets, NULL);
+}
+
+/* The same for a model written as JSON. */
+static __attribute__((unused)) const char *lt_fails(const char *json)
+{
+    return lt_fails_shown(lt_write("model.json", json), NULL, json);
 }
 
 /* "model.json:L:" for the line of the first occurrence of mark in json. */

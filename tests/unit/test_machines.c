@@ -11,20 +11,6 @@
 
 #define FIX "tests/fixtures/phys/"
 
-static const char *fails(const char *path, const char *const *sets)
-{
-    static char out[8192];
-    RmCapture cap;
-    rm_capture_begin(&cap);
-    Model *m = rm_run(path, sets, NAN, &cap.d);
-    snprintf(out, sizeof out, "%s", rm_capture_end(&cap));
-    CHECK(m == NULL);
-    CHECK(cap.d.n_err > 0);
-    rm_free(m);
-    free(cap.buf);
-    return out;
-}
-
 /*---- x' = A x + b from x(0) = 0, two states with real eigenvalues:
  *     x = (e^{At} - I) A^-1 b, and its integral A^-1 (x - b t) ----*/
 
@@ -106,6 +92,16 @@ static void test_dc_motor(void)
     CHECK_REL(motor_w(30), M_K * M_V / (M_Ra * M_F + M_K * M_K), 1e-12);
     CHECK(m->n_net == 1 && m->net[0]->nx == 2);             /* i and w: one network, two states */
     col_free(&i), col_free(&w), col_free(&te), col_free(&th);
+    rm_free(m);
+
+    /* an inductor in series with the armature is more armature inductance */
+    m = lt_run_file(FIX "dc_motor_series_l.json", NULL);
+    i = lt_col(m, "Scope", "i");
+    w = lt_col(m, "Scope", "w");
+    CHECK(lt_maxerr(&i, 0, 3, motor_i) < 1e-8 * 12);
+    CHECK(lt_maxerr(&w, 0, 3, motor_w) < 1e-8 * 1.2);
+    CHECK(m->net[0]->nx == 2);                              /* the two inductors carry one current */
+    col_free(&i), col_free(&w);
     rm_free(m);
 
     const char *nol[] = { "La=0", NULL };
@@ -376,10 +372,10 @@ static void test_errors(void)
         snprintf(path, sizeof path, FIX "%s", e[k].file);
         snprintf(want, sizeof want, FIX "%s", e[k].msg);
         const char *sets[] = { e[k].set, NULL };
-        CHECK_HAS(fails(path, sets), want);
+        CHECK_HAS(lt_fails_file(path, sets), want);
     }
     const char *i0[] = { "Motor.i0=1", "La=0", NULL };
-    CHECK_HAS(fails(FIX "dc_motor_step.json", i0), "block 'Motor' (blocks[1]): parameter 'i0': an initial "
+    CHECK_HAS(lt_fails_file(FIX "dc_motor_step.json", i0), "block 'Motor' (blocks[1]): parameter 'i0': an initial "
               "current needs an armature inductance (La is 0)");
 }
 

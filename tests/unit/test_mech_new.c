@@ -9,21 +9,6 @@
 
 #define FIX "tests/fixtures/phys/"
 
-/* Messages of a fixture run (with --set assignments) that must fail. */
-static const char *fails(const char *path, const char *const *sets)
-{
-    static char out[8192];
-    RmCapture cap;
-    rm_capture_begin(&cap);
-    Model *m = rm_run(path, sets, NAN, &cap.d);
-    snprintf(out, sizeof out, "%s", rm_capture_end(&cap));
-    CHECK(m == NULL);
-    CHECK(cap.d.n_err > 0);
-    rm_free(m);
-    free(cap.buf);
-    return out;
-}
-
 /* First time at or after t0 where column c equals v exactly (NAN if never). */
 static double first_eq(const Col *c, double t0, double v)
 {
@@ -278,27 +263,27 @@ static void test_quarter_car(void)
 
 static void test_errors(void)
 {
-    const char *msg = fails(FIX "err_position_step.json", NULL);
+    const char *msg = lt_fails_file(FIX "err_position_step.json", NULL);
     CHECK_HAS(msg, FIX "err_position_step.json:8:5: error: block 'Cam' (blocks[1]): its input has no "
                    "known rate (time derivative)");
     CHECK_HAS(msg, "not a Step");
-    msg = fails(FIX "err_position_jump.json", NULL);
+    msg = lt_fails_file(FIX "err_position_jump.json", NULL);
     CHECK_HAS(msg, FIX "err_position_jump.json:8:5: error: block 'Road' (blocks[1]) at t = 1 s: its "
                    "input jumps from 0 to 0.2: a position source cannot follow a jump");
-    msg = fails(FIX "err_position_mass.json", NULL);
+    msg = lt_fails_file(FIX "err_position_mass.json", NULL);
     CHECK_HAS(msg, "'Road' fixes the speed of 'Body' directly");
     CHECK_HAS(msg, "put a damper or a spring between them");
     const char *r0[] = { "R=0", NULL };
-    CHECK_HAS(fails(FIX "clutch_engage.json", r0),
+    CHECK_HAS(lt_fails_file(FIX "clutch_engage.json", r0),
               FIX "clutch_engage.json:9:94: error: block 'Clutch' (blocks[1]): parameter 'R': must be "
                   "positive (it is 0)");
     const char *mu[] = { "mu_C=0.5", NULL };
-    CHECK_HAS(fails(FIX "clutch_engage.json", mu),
+    CHECK_HAS(lt_fails_file(FIX "clutch_engage.json", mu),
               FIX "clutch_engage.json:9:81: error: block 'Clutch' (blocks[1]): parameter 'mu_C': the "
                   "Coulomb coefficient 0.5 must not exceed the breakaway coefficient 0.4");
     const char *neg[] = { "mu_brk=-1", NULL };
-    CHECK_HAS(fails(FIX "brake_stop.json", neg), "parameter 'mu_brk'");
-    msg = fails(FIX "err_brake_fn.json", NULL);
+    CHECK_HAS(lt_fails_file(FIX "brake_stop.json", neg), "parameter 'mu_brk'");
+    msg = lt_fails_file(FIX "err_brake_fn.json", NULL);
     CHECK_HAS(msg, FIX "err_brake_fn.json:10:5: error: block 'Brake' (blocks[3]): the normal force fn "
                    "is inf; it must be finite");
 }
