@@ -214,6 +214,9 @@ double  blk_period(const BlockCtx *c);
 int     blk_hit(const BlockCtx *c);          /* at this block's sample hit (output/update) */
 int     blk_event_pass(const BlockCtx *c);   /* 0 on the first pass at an instant */
 int     blk_at_start(const BlockCtx *c);     /* the initial event at t = start */
+/* Within an instant (sample hits, event passes): what a block sees then may
+ * already be after a jump; outside, the values on the way to it. */
+int     blk_in_instant(const BlockCtx *c);
 double  blk_reltol(const BlockCtx *c);
 
 /*---- physical networks ----*/

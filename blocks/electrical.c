@@ -212,6 +212,7 @@ static const BlockType dc_current_source = {
     .name = "DCCurrentSource", .family = "electrical",
     .help = "ideal constant current source: I flows from p through the source to n (into the circuit "
             "at n), as CurrentSource",
+    .conventions = "I (A) flows from p through the source to n: it enters the circuit at n, as CurrentSource",
     .phys = pn_ports, .n_phys = COUNT(pn_ports),
     .params = dci_params, .n_params = COUNT(dci_params),
     .flags = BT_PHYSICAL,
@@ -294,6 +295,9 @@ static const BlockType transformer = {
     .name = "Transformer", .family = "electrical",
     .help = "two-winding transformer: ideal (v1 = n v2, i2 = -n i1) by default, with winding resistances, "
             "leakage and magnetizing inductances as given; primary p1-n1, secondary p2-n2",
+    .conventions = "v1 = vp1 - vn1, v2 = vp2 - vn2; currents i1, i2 counted into p1 and p2\n"
+                   "ideal: v1 = n v2 and i2 = -n i1 (n is the primary turns over the secondary)\n"
+                   "Lm (H) is seen from the primary, across its winding after R1 and L1",
     .phys = two_windings, .n_phys = COUNT(two_windings),
     .params = transformer_params, .n_params = COUNT(transformer_params),
     .flags = BT_PHYSICAL,
@@ -341,6 +345,8 @@ static const BlockType mutual_inductance = {
     .name = "MutualInductance", .family = "electrical",
     .help = "two coupled inductors: v1 = L1 di1/dt + M di2/dt, v2 = M di1/dt + L2 di2/dt (currents into "
             "p1 and p2), with winding resistances R1, R2",
+    .conventions = "v1 = vp1 - vn1, v2 = vp2 - vn2; currents i1, i2 counted into p1 and p2\n"
+                   "M > 0: a current into p1 induces a voltage positive at p2 (dotted ends p1, p2)",
     .phys = two_windings, .n_phys = COUNT(two_windings),
     .params = mutual_params, .n_params = COUNT(mutual_params),
     .flags = BT_PHYSICAL,

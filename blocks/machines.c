@@ -87,6 +87,9 @@ static const BlockType dc_machine = {
     .help = "DC machine with a constant field: La di/dt = v - Ra i - K w, torque K i on the rotor "
             "(inertia J, viscous friction F) at flange shaft; terminals p, n; outputs armature current i, "
             "speed w, torque Te",
+    .conventions = "armature current i (A) positive from p through the machine to n: motoring for v i > 0\n"
+                   "Te = K i (N*m) drives the shaft forward against the frame; w (rad/s) is the shaft's, absolute\n"
+                   "the stator is on the reference frame: connect the shaft only",
     .out = dc_out, .n_out = COUNT(dc_out), .phys = dc_phys, .n_phys = COUNT(dc_phys),
     .params = dc_params, .n_params = COUNT(dc_params),
     .flags = BT_PHYSICAL,

@@ -116,7 +116,9 @@ int mech_speed_stamp(BlockCtx *c, NetBuild *nb)
 #define JUMP_TIME 1e-10   /* relative to 1 + |t| */
 #define JUMP_ABS  1e-12
 
-typedef struct { double u0, r0; } PosSrc;   /* input and rate at the first pass of an instant */
+/* input and rate: at the last evaluation on the way to an instant (pre),
+ * and what the instant compares with (0) */
+typedef struct { double u0, r0, u_pre, r_pre, t_pre; } PosSrc;
 
 /* The input is feedthrough: the drive value is its rate at the same
  * evaluation, which the engine then computes at every evaluation. */
@@ -146,21 +148,35 @@ static double in_rate0(const BlockCtx *c)
     return r ? r[0] : 0.0;
 }
 
-void mech_position_output(BlockCtx *c) { blk_drive(c)[0] = in_rate0(c); }
+void mech_position_output(BlockCtx *c)
+{
+    PosSrc *ps = blk_priv(c);
+    blk_drive(c)[0] = in_rate0(c);
+    if (!blk_in_instant(c)) {
+        ps->u_pre = blk_in(c, 0)[0];
+        ps->r_pre = in_rate0(c);
+        ps->t_pre = blk_t(c);
+    }
+}
 
 /* A position that jumps at an event (a hold or a table stepping) would need
- * an infinite speed: the rate the flange follows knows nothing of it.  Within
- * one instant a continuous input keeps its value; a change between the first
- * pass and a later one is a jump.  The start is exempt: the flange starts
- * where the input starts. */
+ * an infinite speed: the rate the flange follows knows nothing of it.  A
+ * continuous input keeps its value through an instant; a change from the
+ * last evaluation on the way to it (the step's end) or between passes is a
+ * jump.  The start is exempt: the flange starts where the input starts. */
 int mech_position_event(BlockCtx *c)
 {
     PosSrc *ps = blk_priv(c);
     double u = blk_in(c, 0)[0], r = in_rate0(c);
-    if (blk_event_pass(c) == 0 || blk_at_start(c)) {
+    if (blk_at_start(c)) {
         ps->u0 = u;
         ps->r0 = r;
         return 0;
+    }
+    if (blk_event_pass(c) == 0) {      /* the value on the way here, if at this time */
+        int pre = ps->t_pre == blk_t(c);
+        ps->u0 = pre ? ps->u_pre : u;
+        ps->r0 = pre ? ps->r_pre : r;
     }
     double tol = JUMP_REL * (fabs(u) + fabs(ps->u0)) + JUMP_ABS
                + JUMP_TIME * (1 + fabs(blk_t(c))) * fmax(fabs(r), fabs(ps->r0));
@@ -610,6 +626,9 @@ static const BlockType position_source = {
     .name = "RotationalPositionSource", .family = "rotational",
     .help = "controlled angle of flange B relative to flange A (input theta): B turns at the input's "
             "rate, which must be known; the angle starts at the input's initial value",
+    .conventions = "the input theta (rad) is the angle of flange B relative to flange A; B turns at its rate (rad/s)\n"
+                   "the flange starts at the input's initial value: a sensor reads the input when its theta0 is that\n"
+                   REF_CONV,
     .in = theta_in, .n_in = 1, .phys = ab, .n_phys = 2,
     .params = ref_params, .n_params = COUNT(ref_params),
     .flags = BT_PHYSICAL, .ports = mech_ref_ports, .setup = mech_position_setup,
@@ -756,6 +775,9 @@ static const BlockType rotational_clutch = {
     .name = "RotationalClutch", .family = "rotational",
     .help = "stick/slip friction between A and B pressed by the normal force fn (input): stuck up to "
             "mu_brk R fn, sliding -(mu_C R fn sign w + c_v w); fn <= 0 disengaged; output state -1/0/+1",
+    .conventions = "w = speed of B relative to A; sliding, the torque from A to B is -(mu_C R fn sign w + c_v w)\n"
+                   "fn (N) presses the plates: stuck while the torque held is within mu_brk R fn; fn <= 0 is disengaged\n"
+                   "output state: +1 sliding with w > 0, -1 with w < 0, 0 stuck",
     .in = fn_in, .n_in = 1, .out = state_out, .n_out = 1, .phys = ab, .n_phys = 2,
     .params = clutch_params, .n_params = COUNT(clutch_params),
     .flags = BT_PHYSICAL | BT_PROBE_STATIC,
@@ -767,6 +789,11 @@ static const BlockType rotational_brake = {
     .name = "RotationalBrake", .family = "rotational",
     .help = "a clutch whose flange A is the housing, on the reference frame unless reference is false: "
             "stuck up to mu_brk R fn, sliding -(mu_C R fn sign w + c_v w); output state -1/0/+1",
+    .conventions = "flange A is the housing; a brake whose housing moves is a clutch\n"
+                   REF_CONV "\n"
+                   "w = speed of B relative to A; sliding, the torque from A to B is -(mu_C R fn sign w + c_v w)\n"
+                   "fn (N) presses the brake: stuck while the torque held is within mu_brk R fn; fn <= 0 is released\n"
+                   "output state: +1 sliding with w > 0, -1 with w < 0, 0 stuck",
     .in = fn_in, .n_in = 1, .out = state_out, .n_out = 1, .phys = ab, .n_phys = 2,
     .params = brake_params, .n_params = COUNT(brake_params),
     .flags = BT_PHYSICAL | BT_PROBE_STATIC,

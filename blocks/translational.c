@@ -101,6 +101,9 @@ static const BlockType position_source = {
     .name = "TranslationalPositionSource", .family = "translational",
     .help = "controlled position of flange B relative to flange A (input x): B moves at the input's "
             "rate, which must be known; the position starts at the input's initial value",
+    .conventions = "the input x (m) is the position of flange B relative to flange A; B moves at its rate (m/s)\n"
+                   "the flange starts at the input's initial value: a sensor reads the input when its x0 is that\n"
+                   REF_CONV,
     .in = x_in, .n_in = 1, .phys = ab, .n_phys = 2,
     .params = ref_params, .n_params = COUNT(ref_params),
     .flags = BT_PHYSICAL, .ports = mech_ref_ports, .setup = mech_position_setup,
@@ -184,6 +187,11 @@ static const BlockType brake = {
     .help = "stick/slip friction between the housing A and B pressed by the normal force fn (input): "
             "stuck up to mu_brk fn, sliding -(mu_C fn sign v + c_v v); fn <= 0 disengaged; "
             "output state -1/0/+1",
+    .conventions = "flange A is the housing; a brake whose housing moves is a clutch\n"
+                   REF_CONV "\n"
+                   "v = speed of B relative to A; sliding, the force from A to B is -(mu_C fn sign v + c_v v)\n"
+                   "fn (N) presses the brake: stuck while the force held is within mu_brk fn; fn <= 0 is released\n"
+                   "output state: +1 sliding with v > 0, -1 with v < 0, 0 stuck",
     .in = fn_in, .n_in = 1, .out = state_out, .n_out = 1, .phys = ab, .n_phys = 2,
     .params = brake_params, .n_params = COUNT(brake_params),
     .flags = BT_PHYSICAL | BT_PROBE_STATIC,

@@ -290,6 +290,7 @@ double blk_period(const BlockCtx *c) { return c->period; }
 int blk_hit(const BlockCtx *c) { return c->hit; }
 int blk_event_pass(const BlockCtx *c) { return c->m->event_pass; }
 int blk_at_start(const BlockCtx *c) { return c->m->at_start; }
+int blk_in_instant(const BlockCtx *c) { return c->m->in_instant; }
 double blk_reltol(const BlockCtx *c) { return c->m->sim.reltol; }
 
 /*---- physical ports ----*/

@@ -92,6 +92,7 @@ struct Model {
     double    *x, *dx;           /* current state and derivative buffers     */
     double     t;
     int        at_start, event_pass;
+    int        in_instant;   /* within process_instant: hits and the event loop */
     Net      **net;   int n_net;
     ScopeRec  *scope; int n_scope;   /* one per Scope block, in blk order   */
     int       *scope_blk;

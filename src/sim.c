@@ -260,7 +260,17 @@ static int near_time(double a, double b) { return fabs(a - b) <= 1e-12 * fmax(1,
 /* At time t: discrete blocks due compute their outputs and update; then the
  * event loop, since a jump of an input can move a condition past its
  * threshold without a zero crossing. */
+static int take_instant(Model *m);
+
 static int process_instant(Model *m)
+{
+    m->in_instant = 1;
+    int rc = take_instant(m);
+    m->in_instant = 0;
+    return rc;
+}
+
+static int take_instant(Model *m)
 {
     int any = 0;
     for (int i = 0; i < m->n_blk; i++) {
