@@ -312,4 +312,13 @@ void blk_eval_outputs(Model *m, BlockCtx *b)
     (void)m;   /* probes are evaluated when read (net_probe) */
     if (b->type->output)
         b->type->output(b);
+    for (int k = 0; k < b->n_feeds; k++)   /* the networks read their inputs again */
+        b->feeds[k]->u_dirty = 1;
+}
+
+void blk_eval_rate(BlockCtx *b)
+{
+    b->type->rate(b);
+    for (int k = 0; k < b->n_feeds; k++)
+        b->feeds[k]->u_dirty = 1;
 }

@@ -1674,6 +1674,7 @@ void model_free(Model *m)
         free(b->priv);
         free(b->d);
         free(b->drive);
+        free(b->feeds);
         free(b->drive_rate);
         free(b->mode);
         free(b->node);

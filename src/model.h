@@ -70,6 +70,7 @@ struct BlockCtx {
     unsigned char *phys_off;     /* 0 connected, 1 tied to the reference by the
                                     block, 2 left floating (BT_MAY_FLOAT)    */
     Net    *net;
+    Net   **feeds;  int n_feeds; /* networks one of its outputs or drive values is an input of */
     int     probe0, n_probes;    /* this block's probes in net->probe[]      */
     int     ndrive;              /* its own drive values (NB_SELF)           */
     double *drive, *drive_rate;
@@ -135,5 +136,6 @@ int sim_run(Model *m, const SimOpts *o);   /* 0 or -1 after reporting */
 
 /*---- blkctx.c (engine side) ----*/
 void blk_eval_outputs(Model *m, BlockCtx *b);   /* the block's output callback */
+void blk_eval_rate(BlockCtx *b);               /* its rate callback (it has one) */
 
 #endif

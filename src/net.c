@@ -544,6 +544,8 @@ int net_compile(Model *m, DiagList *d)
         nmax = nmax > n->nx_max ? nmax : n->nx_max;
         im->u = xcalloc((size_t)n->nu, sizeof(double));
         im->ud = xcalloc((size_t)n->nu, sizeof(double));
+        im->u2 = xcalloc((size_t)n->nu, sizeof(double));
+        im->ud2 = xcalloc((size_t)n->nu, sizeof(double));
         im->e = xcalloc((size_t)nmax, sizeof(double));
         im->i = xcalloc((size_t)im->nb.nind, sizeof(double));
         im->i0 = xcalloc((size_t)im->nb.nind, sizeof(double));
@@ -655,10 +657,33 @@ static void warn_moved(Net *n, const double *e, const double *i)
     }
 }
 
+/* Each block that drives a network's input knows the network: evaluating
+ * it makes the network read its inputs again (need_inputs). */
+static void link_feeds(Model *m, Net *n)
+{
+    for (int k = 1; k < n->nu; k++) {
+        int bi = net_input_block(n, k);
+        if (bi < 0)
+            continue;
+        BlockCtx *b = &m->blk[bi];
+        int have = 0;
+        for (int j = 0; j < b->n_feeds && !have; j++)
+            have = b->feeds[j] == n;
+        if (have)
+            continue;
+        b->feeds = realloc(b->feeds, (size_t)(b->n_feeds + 1) * sizeof *b->feeds);
+        if (!b->feeds)
+            abort();
+        b->feeds[b->n_feeds++] = n;
+    }
+}
+
 int net_start(Model *m, DiagList *d)
 {
     (void)d;   /* reduction errors go to m->diag, which is d during compilation */
     int rc = 0;
+    for (int k = 0; k < m->n_net; k++)
+        link_feeds(m, m->net[k]);
     for (int k = 0; k < m->n_net; k++) {
         Net *n = m->net[k];
         Impl *im = n->impl;
@@ -710,6 +735,8 @@ void net_free(Net *n)
         free(im->key);
         free(im->u);
         free(im->ud);
+        free(im->u2);
+        free(im->ud2);
         free(im->e);
         free(im->i);
         free(im->xd);

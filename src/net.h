@@ -24,6 +24,7 @@ struct Net {
     int        n_probe;                   /* total probes of its blocks      */
     double    *probe;                     /* probe values (cached per evaluation) */
     int        zc_off;                    /* its NET_NZC zero crossings in the model's g */
+    int        u_dirty;                   /* a block driving an input was evaluated */
     void      *impl;                      /* net.c's own data (cache, maps)  */
 };
 

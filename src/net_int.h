@@ -75,6 +75,7 @@ typedef struct Impl {
     unsigned long gen_u, gen_xd, gen_phi, gen_phid;
     unsigned long *pgen;  /* per probe: the generation of n->probe[p] */
     double   *u, *ud, *xd, *phi, *phid;
+    double   *u2, *ud2;          /* the inputs read again within an evaluation */
     double   *e, *i, *tmp;       /* scratch */
     /* an event instant: the inductive through values before it, and the
      * blocking conditions the network forces (they read +inf) */

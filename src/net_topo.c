@@ -667,22 +667,52 @@ static void msg_sys(const Net *n, NetSys *s);
 
 /*---- evaluation, once per generation of the model ----*/
 
+/* The inputs of this evaluation.  Within one, a block that drives an input
+ * may run after a sensor has read a probe that does not depend on it (a
+ * speed read before the controller that sets the torque): the inputs are
+ * read again at each use, and where one has changed, what was derived from
+ * the old values (state rates, phi, probes) is derived afresh. */
 static void need_inputs(Net *n)
 {
     Impl *im = n->impl;
-    if (im->gen_u == im->m->gen)
+    size_t sz = (size_t)n->nu * sizeof *im->u;
+    if (im->gen_u != im->m->gen) {
+        net_read_inputs(n, im->u, im->ud);
+        im->gen_u = im->m->gen;
+        n->u_dirty = 0;
         return;
-    net_read_inputs(n, im->u, im->ud);
-    im->gen_u = im->m->gen;
+    }
+    if (!n->u_dirty)
+        return;
+    n->u_dirty = 0;
+    net_read_inputs(n, im->u2, im->ud2);
+    if (!memcmp(im->u, im->u2, sz) && !memcmp(im->ud, im->ud2, sz))
+        return;
+    im->gen_xd = 0;
+    const Topo *t = im->cur;
+    if (t && t->nphi) {      /* phi moves with the inputs: every probe on it */
+        im->gen_phi = im->gen_phid = 0;
+        memset(im->pgen, 0, (size_t)n->n_probe * sizeof *im->pgen);
+    } else if (t) {           /* the probes that read a changed input directly */
+        for (int k = 1; k < n->nu; k++) {
+            if (im->u[k] == im->u2[k] && im->ud[k] == im->ud2[k])
+                continue;
+            for (int p = 0; p < n->n_probe; p++)
+                if (t->cu[(size_t)p * n->nu + k] != 0 || t->cud[(size_t)p * n->nu + k] != 0)
+                    im->pgen[p] = 0;
+        }
+    }
+    memcpy(im->u, im->u2, sz);
+    memcpy(im->ud, im->ud2, sz);
 }
 
 static void need_xd(Net *n)
 {
     Impl *im = n->impl;
     const Topo *t = im->cur;
+    need_inputs(n);
     if (im->gen_xd == im->m->gen)
         return;
-    need_inputs(n);
     const double *xs = im->m->x + n->x_off;
     net_gemv(t->r.A, t->r.nx, t->r.nx, xs, im->xd, 0);
     net_gemv(t->r.B, t->r.nx, n->nu, im->u, im->xd, 1);
@@ -801,6 +831,7 @@ static void need_phi(Net *n, int rate)
     Impl *im = n->impl;
     const Topo *t = im->cur;
     unsigned long *g = rate ? &im->gen_phid : &im->gen_phi;
+    need_inputs(n);
     if (*g == im->m->gen)
         return;
     int nf = t->r.nf, d = t->nphi, nm = t->nmarg;
@@ -908,11 +939,11 @@ double net_probe(Net *n, int p)
     const Topo *t = im->cur;
     if (!t || p < 0 || p >= n->n_probe)
         return 0;
+    need_inputs(n);
     if (im->pgen[p] == im->m->gen)
         return n->probe[p];
     if (t->undet && t->undet[p] && !im->snap)    /* within an instant it may be passing */
         undetermined(n, t, p);
-    need_inputs(n);
     double v = probe_base(n, t, p, 0);
     int nf = t->r.nf;
     if (nf && t->nphi) {

@@ -102,7 +102,7 @@ static void row_at(Run *r, double t, double *x, double *row)
         if (r->cone[m->sched[k]] && !m->evonly[m->sched[k]]) {
             blk_eval_outputs(m, b);
             if (m->need_rates && b->type->rate)
-                b->type->rate(b);
+                blk_eval_rate(b);
         }
     }
     gather(m, row);

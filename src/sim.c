@@ -34,7 +34,7 @@ static void eval_outputs_at(Model *m, int rates)
         BlockCtx *b = &m->blk[m->sched[k]];
         blk_eval_outputs(m, b);
         if (rates && b->type->rate)
-            b->type->rate(b);
+            blk_eval_rate(b);
     }
 }
 
@@ -49,7 +49,7 @@ static void eval_outputs(Model *m)
             continue;
         blk_eval_outputs(m, b);
         if (m->need_rates && b->type->rate)
-            b->type->rate(b);
+            blk_eval_rate(b);
     }
 }
 
@@ -177,14 +177,14 @@ static int event_loop(Model *m)
             BlockCtx *b = &m->blk[m->sched[k]];
             blk_eval_outputs(m, b);
             if (b->type->rate)
-                b->type->rate(b);
+                blk_eval_rate(b);
             if (!(b->type->flags & BT_PHYSICAL) && b->type->event && b->type->event(b)) {
                 flag[m->sched[k]] = 1;
                 changed = 1;
                 m->gen++;       /* what networks read of it is read afresh */
                 blk_eval_outputs(m, b);
                 if (b->type->rate)
-                    b->type->rate(b);
+                    blk_eval_rate(b);
             }
         }
         if (m->failed)

@@ -131,11 +131,9 @@ static void test_dc_motor(void)
 }
 
 /* The same motor from a resistor, an inductor, a controlled voltage source
- * K w and a torque source K i.  That model closes two loops through
- * sensors and gains into the network's sources, which the engine evaluates
- * with the sources' inputs of the evaluation before (reported with this
- * branch): at reltol 1e-9 it is within 5e-6 of the closed form where the
- * DCMachine is within 1e-10, so it is compared at 2e-5 of full scale. */
+ * K w and a torque source K i: two loops through sensors and gains into the
+ * network's sources, read after the sensors within each evaluation.  Both
+ * run at reltol 1e-9: the traces agree to 1e-8 of full scale. */
 static void test_dc_motor_parts(void)
 {
     Model *a = lt_run_file(FIX "dc_motor_step.json", NULL), *b = lt_run_file(FIX "dc_motor_parts.json", NULL);
@@ -146,11 +144,36 @@ static void test_dc_motor_parts(void)
         double e = 0;
         for (double t = 0; t <= 3; t += 0.01)
             e = fmax(e, fabs(lt_val(&ca, t) - lt_val(&cb, t)));
-        CHECK(e < 2e-5 * scale[k]);
+        CHECK(e < 1e-8 * scale[k]);
         col_free(&ca), col_free(&cb);
     }
     rm_free(a);
     rm_free(b);
+}
+
+/* A loop through a network's input, the sensor first in the file (and so
+ * evaluated before the gain that drives the source): J w' = -k w, w =
+ * exp(-k t / J), to reltol 1e-9 of its range. */
+static double fb_w(double t) { return 2 * exp(-0.5 * t); }
+
+static void test_feedback_loop(void)
+{
+    Model *m = lt_run(
+        "{ \"flange\": 1, \"simulation\": { \"stop\": 4, \"reltol\": 1e-9 },\n"
+        "  \"blocks\": [\n"
+        "    { \"type\": \"RotationalSpeedSensor\", \"name\": \"w\" },\n"
+        "    { \"type\": \"Gain\", \"name\": \"k\", \"K\": -1.5 },\n"
+        "    { \"type\": \"TorqueSource\", \"name\": \"T\" },\n"
+        "    { \"type\": \"Inertia\", \"name\": \"J\", \"J\": 3, \"w0\": 2 },\n"
+        "    { \"type\": \"Scope\", \"name\": \"S\", \"inputs\": [\"w\"] } ],\n"
+        "  \"signals\": [ { \"from\": \"w\", \"to\": [\"k\", \"S.w\"] }, { \"from\": \"k\", \"to\": \"T\" } ],\n"
+        "  \"nodes\": [ [\"T.B\", \"J.A\", \"w.B\"] ] }\n");
+    if (!m)
+        return;
+    Col w = lt_col(m, "S", "w");
+    CHECK_NEAR(lt_maxerr(&w, 0, 4, fb_w), 0, 2e-9 * 2);
+    col_free(&w);
+    rm_free(m);
 }
 
 /* Driven at w = 100 into RL = 3.5: i = -K w/(Ra + RL) (1 - exp(-t (Ra + RL)/La)),
@@ -384,6 +407,7 @@ int main(void)
     lt_init();
     test_dc_motor();
     test_dc_motor_parts();
+    test_feedback_loop();
     test_dc_generator();
     test_chopper();
     test_transformer();
