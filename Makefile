@@ -5,7 +5,12 @@
 CC      ?= gcc
 OPT     ?= -O2 -g
 WARN     = -Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes -Wno-unused-parameter
-CFLAGS  += -std=c11 -D_GNU_SOURCE $(OPT) $(WARN) -Isrc -Iblocks -Irender $(SAN)
+# Link-time optimisation for the program: the blocks reach their inputs,
+# outputs and parameters through small accessors in another file, called at
+# every evaluation (17% of a switched run).  Fat objects: the tests link the
+# same objects without it.
+LTO     ?= $(if $(findstring clang,$(CC)),,-flto=auto -ffat-lto-objects)
+CFLAGS  += -std=c11 -D_GNU_SOURCE $(OPT) $(WARN) -Isrc -Iblocks -Irender $(SAN) $(LTO)
 LDFLAGS += $(SAN)
 B        = build
 
@@ -65,10 +70,10 @@ all: $(B)/flange $(B)/libflange-render.so
 # Not position-independent: the static libraries would cost thousands of
 # relocations at every start.
 $(B)/flange: $(CLI_O) $(ENGINE_O) $(BLOCKS_O)
-	$(CC) $(LDFLAGS) -no-pie -static-libgcc -o $@ $^ $(ENGINE_LIBS)
+	$(CC) $(LDFLAGS) $(if $(LTO),-flto=auto) -no-pie -static-libgcc -o $@ $^ $(ENGINE_LIBS)
 
 $(B)/flange-mpi: $(CLI_O) $(filter-out $(B)/src/sweep_mpi.o,$(ENGINE_O)) $(B)/mpi/sweep_mpi.o $(BLOCKS_O)
-	OMPI_CC=$(CC) $(MPICC) $(LDFLAGS) -no-pie -static-libgcc -o $@ $^ $(ENGINE_LIBS)
+	OMPI_CC=$(CC) $(MPICC) $(LDFLAGS) $(if $(LTO),-flto=auto) -no-pie -static-libgcc -o $@ $^ $(ENGINE_LIBS)
 
 $(B)/mpi/sweep_mpi.o: src/sweep_mpi.c $(wildcard src/*.h blocks/block.h)
 	@mkdir -p $(dir $@)
@@ -160,7 +165,7 @@ uninstall:
 san:
 	ASAN_OPTIONS=detect_leaks=1 LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp \
 	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-	$(MAKE) B=build-san SAN="-fsanitize=address,undefined -fno-omit-frame-pointer" OPT="-O1 -g" test
+	$(MAKE) B=build-san SAN="-fsanitize=address,undefined -fno-omit-frame-pointer" OPT="-O1 -g" LTO= test
 
 clean:
 	rm -rf $(B) build-san
