@@ -76,6 +76,9 @@ enum {                              /* BlockType.flags                         *
                                        is evaluated only at their hits and at events */
     BT_GOTO          = 1u << 7,     /* Goto/From: the flattener joins them by their */
     BT_FROM          = 1u << 8,     /*   string parameter "tag" (compile.c)          */
+    BT_STEP_HOOK     = 1u << 10,    /* learns of accepted steps in its zc callback,
+                                       where its outputs or what its derivs take may
+                                       move on: nothing evaluated before is reused */
 };
 
 typedef struct BlockType {

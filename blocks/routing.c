@@ -471,7 +471,7 @@ static const BlockType bt_delay = {
     .name = "TransportDelay", .family = "routing",
     .help = "y(t) = u(t - delay), x0 before; jumps of the input reappear as located events",
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
-    .params = td_par, .n_params = TD_NP, .flags = BT_FEEDTHROUGH,
+    .params = td_par, .n_params = TD_NP, .flags = BT_FEEDTHROUGH | BT_STEP_HOOK,
     .ports = td_ports, .widths = td_widths, .setup = td_setup, .output = td_output,
     .derivs = td_derivs, .zc = td_zc, .event = td_event, .next_event = td_next,
 };
@@ -576,7 +576,7 @@ static const BlockType bt_memory = {
     .name = "Memory", .family = "routing",
     .help = "the input of the previous major time step (x0 during the first); no direct feedthrough",
     .in = port1, .n_in = 1, .out = port1, .n_out = 1,
-    .params = mem_par, .n_params = MEM_NP, .flags = BT_FEEDTHROUGH,
+    .params = mem_par, .n_params = MEM_NP, .flags = BT_FEEDTHROUGH | BT_STEP_HOOK,
     .widths = mem_widths, .setup = mem_setup, .output = mem_output, .derivs = mem_derivs,
     .zc = mem_zc, .event = mem_event,
 };

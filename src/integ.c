@@ -224,6 +224,8 @@ int integ_start(Run *r)
         h = fmin(h, fmin(r->hmax, r->bdf ? INFINITY : r->hstab));
         ok = (r->bdf ? CVodeSetInitStep(r->mem, h) : ERKStepSetInitStep(r->mem, h)) == 0;
     }
+    r->h0 = ok && h > 0 ? h : 0;
+    r->fresh = 1;
     r->nfail = 0;
     if (ok)
         (r->bdf ? CVodeGetNumErrTestFails(r->mem, &r->nfail) : ERKStepGetNumErrTestFails(r->mem, &r->nfail));

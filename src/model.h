@@ -103,6 +103,11 @@ struct Model {
                                     engine calls .rate callbacks after outputs */
     unsigned long gen;           /* evaluation count: probes are cached per value */
     unsigned char *evonly;       /* per block: outputs change only at hits and events (sim.c) */
+    /* the last evaluation within the run (sim.c): every output is that of
+     * (ev_t, ev_x) while gen == ev_gen, and ev_f its state rate if ev_f_ok */
+    double    *ev_x, *ev_f, ev_t;
+    unsigned long ev_gen;
+    int        ev_f_ok;
     struct SchedCache *sched_cache;   /* orders by dependency signature (sched.c) */
     /* run statistics */
     long       n_steps, n_events, n_topologies, n_topo_hits, n_topo_evicted;

@@ -43,6 +43,7 @@ typedef struct Topo {
     uint64_t hash;
     NetRed   r;
     double  *cx, *cu, *cud;     /* probe rows: n_probe x nx, x nu, x nu */
+    uint64_t *pin;              /* per probe: the inputs it reads directly (bit k % 64) */
     double  *cf;                /* n_probe x nf: on the floating directions */
     int      nmarg, *marg;      /* blocking conditions: probe indices */
     double  *me;                /* nmarg x ne: their coefficients on the node values */

@@ -62,6 +62,7 @@ static void topo_free(Topo *t)
     free(t->cx);
     free(t->cu);
     free(t->cud);
+    free(t->pin);
     free(t->cf);
     free(t->marg);
     free(t->me);
@@ -205,6 +206,11 @@ static void probe_rows(Net *n, Topo *t, const int *colmap)
             break;
         }
     }
+    t->pin = net_xcalloc((size_t)np + 1, sizeof *t->pin);
+    for (int p = 0; p < np; p++)
+        for (int a = 1; a < nu; a++)
+            if (t->cu[(size_t)p * nu + a] != 0 || t->cud[(size_t)p * nu + a] != 0)
+                t->pin[p] |= (uint64_t)1 << (a % 64);
     /* F is orthonormal: what cancels in a difference of nodes is round-off */
     for (int p = 0; p < np; p++)
         for (int a = 0; a < nf; a++)
@@ -694,13 +700,13 @@ static void need_inputs(Net *n)
         im->gen_phi = im->gen_phid = 0;
         memset(im->pgen, 0, (size_t)n->n_probe * sizeof *im->pgen);
     } else if (t) {           /* the probes that read a changed input directly */
-        for (int k = 1; k < n->nu; k++) {
-            if (im->u[k] == im->u2[k] && im->ud[k] == im->ud2[k])
-                continue;
-            for (int p = 0; p < n->n_probe; p++)
-                if (t->cu[(size_t)p * n->nu + k] != 0 || t->cud[(size_t)p * n->nu + k] != 0)
-                    im->pgen[p] = 0;
-        }
+        uint64_t changed = 0;
+        for (int k = 1; k < n->nu; k++)
+            if (im->u[k] != im->u2[k] || im->ud[k] != im->ud2[k])
+                changed |= (uint64_t)1 << (k % 64);
+        for (int p = 0; p < n->n_probe; p++)
+            if (t->pin[p] & changed)
+                im->pgen[p] = 0;
     }
     memcpy(im->u, im->u2, sz);
     memcpy(im->ud, im->ud2, sz);
@@ -1167,8 +1173,6 @@ static int fit(Net *n)
     Impl *im = n->impl;
     const Topo *t = im->cur;
     Model *m = im->m;
-    char when[64];      /* for the messages */
-    snprintf(when, sizeof when, "at t = %.9g s: ", m->t);
     int nl = t->r.nl, nf = t->r.nf;
     need_inputs(n);
     if (t->inject) {
@@ -1193,7 +1197,7 @@ static int fit(Net *n)
                 free((void *)ms.in_name);
                 free((void *)ms.in_dom);
                 free(dir);
-                diag_err(m->diag, m->file, 0, 0, "%s%s", when, err);
+                diag_err(m->diag, m->file, 0, 0, "at t = %.9g s: %s", m->t, err);
             }
         }
         free(h);
@@ -1234,12 +1238,12 @@ static int fit(Net *n)
     for (int e = 0; e < n->n_elem; e++)
         el |= flag[e] && net_elem_dom(n->elem[e]) == DOM_ELEC;
     diag_err(m->diag, m->file, 0, 0,
-             el ? "%s%s would have its current (up to %g A) interrupted at once: nothing in the circuit "
+             el ? "at t = %.9g s: %s would have its current (up to %g A) interrupted at once: nothing in the circuit "
                   "can take it up (no conducting or freewheeling path); add a freewheeling diode or a "
                   "snubber, or check the switches' gate signals"
-                : "%s%s would have its force or torque (up to %g) released at once: nothing can take it "
+                : "at t = %.9g s: %s would have its force or torque (up to %g) released at once: nothing can take it "
                   "up; add a damper or a mass at the node between them",
-             when, who, worst);
+             m->t, who, worst);
     free(flag);
     return -1;
 }

@@ -97,21 +97,50 @@ static void eval_derivs(Model *m)
         net_derivs(m->net[n], m->x, m->dx);
 }
 
-/* The integrator's vectors are borrowed for the call: blocks read m->x. */
+/* Is every output that of (t, x), nothing evaluated since?  The
+ * integrator asks for the same point more than once: the step's last stage
+ * (Dormand-Prince's first-same-as-last), the roots at its end and the
+ * engine's own look there; the start of a restart, its roots and the
+ * engine's rate there. */
+static int at_point(const Model *m, double t, const double *x)
+{
+    return m->ev_x && m->ev_gen == m->gen && m->ev_t == t &&
+           !memcmp(m->ev_x, x, (size_t)m->nx * sizeof *x);
+}
+
+static void note_point(Model *m, double t, const double *x, const double *f)
+{
+    if (!m->ev_x)
+        return;
+    m->ev_gen = m->gen;
+    m->ev_t = t;
+    memcpy(m->ev_x, x, (size_t)m->nx * sizeof *x);
+    m->ev_f_ok = f != NULL;
+    if (f)
+        memcpy(m->ev_f, f, (size_t)(m->nx ? m->nx : 1) * sizeof *f);
+}
+
 /* f = dx/dt at (t, x): outputs, then derivatives.  The buffers are
  * borrowed for the call: blocks read and write through m->x and m->dx. */
 void sim_state_rate(Model *m, double t, double *x, double *f)
 {
+    int here = at_point(m, t, x);
+    if (here && m->ev_f_ok) {
+        memcpy(f, m->ev_f, (size_t)(m->nx ? m->nx : 1) * sizeof *f);
+        return;
+    }
     double *xs = m->x, *dxs = m->dx;
     m->x = x;
     m->dx = f;
     m->t = t;
-    eval_outputs(m);
+    if (!here)
+        eval_outputs(m);
     eval_derivs(m);
     if (!m->nx)
         f[0] = 0;
     m->x = xs;
     m->dx = dxs;
+    note_point(m, t, x, f);
 }
 
 int sim_rhs(double t, N_Vector y, N_Vector ydot, void *user)
@@ -125,8 +154,11 @@ static void eval_zc(Model *m, double *g)
 {
     for (int i = 0; i < m->n_blk; i++) {
         BlockCtx *b = &m->blk[i];
-        if (b->nzc && b->type->zc)
+        if (b->nzc && b->type->zc) {
             b->type->zc(b, g + b->zc_off);
+            if (b->type->flags & BT_STEP_HOOK)
+                m->ev_gen = m->gen - 1;     /* what was evaluated at this point is not reused */
+        }
     }
     for (int n = 0; n < m->n_net; n++)
         net_zc(m->net[n], g + m->net[n]->zc_off);
@@ -138,7 +170,10 @@ int sim_roots(double t, N_Vector y, double *g, void *user)
     double *x = m->x;
     m->x = N_VGetArrayPointer(y);
     m->t = t;
-    eval_outputs(m);
+    if (!at_point(m, t, m->x)) {
+        eval_outputs(m);
+        note_point(m, t, m->x, NULL);
+    }
     eval_zc(m, g);
     m->x = x;
     return m->failed ? -1 : 0;
@@ -380,14 +415,22 @@ int sim_run(Model *m, const SimOpts *o)
     r.yone = N_VNew_Serial(r.n, r.ctx);
     if (r.yone)
         N_VConst(1.0, r.yone);
-    double *xbuf = calloc(6 * (size_t)r.n, sizeof *xbuf);
+    double *xbuf = calloc(8 * (size_t)r.n, sizeof *xbuf);
+    int rc = 0;
+    if (!xbuf || !r.y || !r.yi || !r.ywt || !r.yone) {
+        diag_err(m->diag, m->file, 0, 0, "out of memory starting the run");
+        rc = -1;
+        goto done;
+    }
     r.x0 = xbuf;
     r.f0 = xbuf + r.n;
     r.x1 = xbuf + 2 * r.n;
     r.f1 = xbuf + 3 * r.n;
     r.xm = xbuf + 4 * r.n;
     r.xj = xbuf + 5 * r.n;
-    int rc = 0;
+    m->ev_x = xbuf + 6 * r.n;
+    m->ev_f = xbuf + 7 * r.n;
+    m->ev_gen = m->gen - 1;
 
     /* the initial instant: first hits, consistent modes, one sample */
     m->t = t0;
@@ -412,7 +455,18 @@ int sim_run(Model *m, const SimOpts *o)
 
     while (rc == 0 && m->t < r.stop) {
         double tnext = fmin(r.stop, next_time(m, m->t));
-        int f = r.bdf ? CVodeSetStopTime(r.mem, tnext) : ERKStepSetStopTime(r.mem, tnext);
+        /* A restart whose first step reaches the next event takes exactly
+         * that step: with a stop time there, ARKODE would interpolate its
+         * end (an extra right-hand side for Dormand-Prince's quintic
+         * interpolant at every PWM edge, and a state a rounding off the
+         * step's own); the stop time is then set beyond it, and set at the
+         * event once a step has fallen short */
+        int f, single = r.fresh && !r.bdf && r.h0 > 0 && tnext - m->t <= r.h0;
+        if (single)
+            f = ERKStepSetInitStep(r.mem, tnext - m->t) == 0 ? ERKStepSetStopTime(r.mem, 2 * tnext - m->t) : -1;
+        else
+            f = r.bdf ? CVodeSetStopTime(r.mem, tnext) : ERKStepSetStopTime(r.mem, tnext);
+        r.fresh = 0;
         double tret = m->t;
         if (f == 0)
             f = r.bdf ? CVode(r.mem, tnext, r.y, &tret, CV_ONE_STEP)
@@ -471,6 +525,8 @@ int sim_run(Model *m, const SimOpts *o)
         rc = rec_finish(&r);
     if (show)
         progress(&r, 1);
+done:
+    m->ev_x = m->ev_f = NULL;
     integ_free(&r);
     N_VDestroy(r.y);
     N_VDestroy(r.yi);

@@ -40,6 +40,8 @@ typedef struct Run {
     struct CfgCache *cfg;   /* spectra per configuration of modes (integ.c)    */
     struct Cfg *cfg_now;    /* the configuration integrated now                 */
     long        nfail;      /* error-test failures since the (re)start           */
+    double      h0;         /* the first step set at the (re)start (0: the integrator's own) */
+    int         fresh;      /* no step taken since the (re)start                  */
     double     *jx, *jf;    /* scratch of the Jacobian-vector products          */
     int         warned_stiff;
     int         n;          /* integrator length: max(nx, 1)                   */
