@@ -27,6 +27,9 @@ enum {
     MAX_PEND = 32,       /* step ends a straight line may stand in for */
 };
 
+/* Of a trace's size: a change across an event instant beyond it is a jump */
+#define JUMP_REL 1e-9
+
 /* Per scope: the step ends offered since its last kept sample, which the
  * line from that sample to the newest one stands in for. */
 struct RecState {
@@ -35,6 +38,8 @@ struct RecState {
     int     *npend;
     double  *prev;       /* the gathered row at the start of the step     */
     double   t_prev;
+    double  *side;       /* the row before the event instant now taken    */
+    int      side_set;
 };
 
 /*---- gathering ----*/
@@ -144,41 +149,64 @@ static int line_covers(const Run *r, int s, double t, const double *y)
     return 1;
 }
 
-/* Offer a gathered row at t to every scope: kept at once where `force`
+/* Offer scope s the row y (its columns) at t: kept at once where `force`
  * (a segment's end, an extremum), else pending while a straight line can
  * stand in for it. */
+static int offer_scope(Run *r, int s, double t, const double *y, int force)
+{
+    ScopeRec *sr = &r->m->scope[s];
+    struct RecState *st = r->rec;
+    int nc = sr->n_cols;
+    double *pend = st->pend + (size_t)s * MAX_PEND * (nc + 1);
+    if (sr->n == 0)
+        return keep(r, s, t, y);
+    int n = st->npend[s];
+    if (n > 0 && (n == MAX_PEND || !line_covers(r, s, t, y))) {
+        /* the newest pending row is needed: keep it; the line from it to
+         * this row stands in for nothing (nothing lies between) */
+        if (keep(r, s, pend[(size_t)(n - 1) * (nc + 1)], pend + (size_t)(n - 1) * (nc + 1) + 1) != 0)
+            return -1;
+        n = 0;
+    }
+    if (force) {
+        if (keep(r, s, t, y) != 0)
+            return -1;
+        n = 0;
+    } else {
+        pend[(size_t)n * (nc + 1)] = t;
+        memcpy(pend + (size_t)n * (nc + 1) + 1, y, (size_t)nc * sizeof *y);
+        n++;
+    }
+    st->npend[s] = n;
+    return 0;
+}
+
+/* Offer a gathered row at t to every scope. */
 static int offer(Run *r, double t, const double *row, int force)
 {
+    for (int s = 0; s < r->m->n_scope; s++)
+        if (offer_scope(r, s, t, row + r->rec->col0[s], force) != 0)
+            return -1;
+    return 0;
+}
+
+/* Both sides of an event instant: where a scope's traces jump, both rows,
+ * kept (two rows at one time); where none jumps (by more than round-off of
+ * its size: not a question of the tolerance, so that runs at any settings
+ * agree on where the jumps are), the row after is an ordinary sample of
+ * that scope, kept only if a straight line cannot stand in for it (a
+ * corner).  A PWM edge does not double the rows of a scope it does not make
+ * jump. */
+static int offer_sides(Run *r, double t, const double *pre, const double *post)
+{
     Model *m = r->m;
-    struct RecState *st = r->rec;
     for (int s = 0; s < m->n_scope; s++) {
-        ScopeRec *sr = &m->scope[s];
-        int nc = sr->n_cols;
-        const double *y = row + st->col0[s];
-        double *pend = st->pend + (size_t)s * MAX_PEND * (nc + 1);
-        if (sr->n == 0) {
-            if (keep(r, s, t, y) != 0)
-                return -1;
-            continue;
-        }
-        int n = st->npend[s];
-        if (n > 0 && (n == MAX_PEND || !line_covers(r, s, t, y))) {
-            /* the newest pending row is needed: keep it; the line from it
-             * to this row stands in for nothing (nothing lies between) */
-            if (keep(r, s, pend[(size_t)(n - 1) * (nc + 1)], pend + (size_t)(n - 1) * (nc + 1) + 1) != 0)
-                return -1;
-            n = 0;
-        }
-        if (force) {
-            if (keep(r, s, t, y) != 0)
-                return -1;
-            n = 0;
-        } else {
-            pend[(size_t)n * (nc + 1)] = t;
-            memcpy(pend + (size_t)n * (nc + 1) + 1, y, (size_t)nc * sizeof *y);
-            n++;
-        }
-        st->npend[s] = n;
+        int c0 = r->rec->col0[s], nc = m->scope[s].n_cols, jump = 0;
+        for (int k = c0; k < c0 + nc && !jump; k++)
+            jump = !(fabs(post[k] - pre[k]) <= JUMP_REL * (r->scale[k] + fabs(pre[k])) + r->tol_abs) &&
+                   post[k] != pre[k];
+        if ((jump && offer_scope(r, s, t, pre + c0, 1) != 0) || offer_scope(r, s, t, post + c0, jump) != 0)
+            return -1;
     }
     return 0;
 }
@@ -348,7 +376,8 @@ int rec_start(Run *r)
     st->npend = calloc((size_t)m->n_scope + 1, sizeof *st->npend);
     st->pend = calloc((size_t)MAX_PEND * (r->ncols + m->n_scope) + 1, sizeof *st->pend);
     st->prev = calloc((size_t)r->ncols + 1, sizeof *st->prev);
-    if (!st->col0 || !st->npend || !st->pend || !st->prev)
+    st->side = calloc((size_t)r->ncols + 1, sizeof *st->side);
+    if (!st->col0 || !st->npend || !st->pend || !st->prev || !st->side)
         return diag_err(m->diag, m->file, 0, 0, "out of memory starting the run"), -1;
     for (int s = 0, c = 0; s < m->n_scope; s++) {
         st->col0[s] = c;
@@ -357,8 +386,8 @@ int rec_start(Run *r)
     return 0;
 }
 
-/* The outputs now, as the row of time m->t: kept (the start, an event's
- * sides) or offered. */
+/* The outputs now, as the row of time m->t: the start (kept), or the far
+ * side of the event instant rec_step arrived at. */
 int rec_now(Run *r, int force)
 {
     Model *m = r->m;
@@ -368,10 +397,16 @@ int rec_now(Run *r, int force)
     gather(m, st->prev);
     update_scale(r, st->prev);
     st->t_prev = m->t;
-    return offer(r, m->t, st->prev, force);
+    if (!st->side_set)
+        return offer(r, m->t, st->prev, force);
+    st->side_set = 0;
+    return offer_sides(r, m->t, st->side, st->prev);
 }
 
-int rec_step(Run *r, double t1, int force)
+/* After a step to t1 (the outputs evaluated there): samples inside the
+ * step, then its end — at an event instant (`at_event`) held until rec_now
+ * gives the other side. */
+int rec_step(Run *r, double t1, int at_event)
 {
     Model *m = r->m;
     struct RecState *st = r->rec;
@@ -386,13 +421,22 @@ int rec_step(Run *r, double t1, int force)
         row_at(r, t1, m->x, r->rowbuf + 3 * (size_t)r->ncols);
     memcpy(st->prev, y1, (size_t)r->ncols * sizeof *y1);
     st->t_prev = t1;
-    return rc == 0 ? offer(r, t1, y1, force) : rc;
+    if (rc != 0)
+        return rc;
+    if (at_event) {
+        memcpy(st->side, y1, (size_t)r->ncols * sizeof *y1);
+        st->side_set = 1;
+        return 0;
+    }
+    return offer(r, t1, y1, 0);
 }
 
 int rec_finish(Run *r)
 {
     Model *m = r->m;
     struct RecState *st = r->rec;
+    if (st && st->side_set && offer(r, st->t_prev, st->side, 1) != 0)
+        return -1;
     for (int s = 0; st && s < m->n_scope; s++) {
         int n = st->npend[s], nc = m->scope[s].n_cols;
         const double *last = st->pend + ((size_t)s * MAX_PEND + (size_t)(n > 0 ? n - 1 : 0)) * (nc + 1);
@@ -411,6 +455,7 @@ void rec_free(Run *r)
         free(st->pend);
         free(st->npend);
         free(st->prev);
+        free(st->side);
         free(st);
     }
     r->rec = NULL;

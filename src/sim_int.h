@@ -67,12 +67,13 @@ int  sim_rhs(double t, N_Vector y, N_Vector ydot, void *user);
 int  sim_roots(double t, N_Vector y, double *g, void *user);
 
 /* record.c: what the scopes keep.  rec_now offers the outputs at m->t
- * (kept where force: the start, both sides of an event); rec_step, after a
+ * (the start, kept; or the far side of an event instant); rec_step, after a
  * step to t1 with the outputs evaluated there, samples inside the step and
- * offers its end; rec_finish keeps what is pending at the end. */
+ * offers its end (at_event: the near side of an instant, held for rec_now);
+ * rec_finish keeps what is pending at the end. */
 int  rec_start(Run *r);
 int  rec_now(Run *r, int force);
-int  rec_step(Run *r, double t1, int force);
+int  rec_step(Run *r, double t1, int at_event);
 int  rec_finish(Run *r);
 void rec_free(Run *r);
 

@@ -74,12 +74,12 @@ static double first_eq(const Col *c, size_t from, double v, size_t *idx)
     return -1;
 }
 
-/* Time of the last sample whose value is exactly v, before time tmax. */
+/* Time of the last sample whose value is v (to round-off), before time tmax. */
 static double last_eq(const Col *c, double v, double tmax)
 {
     double t = -1;
     for (size_t i = 0; i < c->n && c->t[i] < tmax; i++)
-        if (c->y[i] == v)
+        if (fabs(c->y[i] - v) <= 1e-12 * fabs(v))
             t = c->t[i];
     return t;
 }
